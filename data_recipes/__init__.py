@@ -1,0 +1,1 @@
+"""Recipes that turn sources (GNU Go, SGF, PyBullet) into WebDataset shards."""
