@@ -1,0 +1,60 @@
+# videoworld: the pipeline, one stage per fragment in stages/ (read them top to bottom:
+# data -> tokenizer -> ldm -> ar -> idm -> eval). Every target depends on `setup`.
+#
+#   make all                 the main job on the CPU default (DOMAIN=go)
+#   make test                the test suite (sets everything up from nothing)
+#   make ldm DOMAIN=robot    one stage of the robot domain
+#   make all TIER=smoke      the whole chain in seconds (configs/smoke)
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+DOMAIN ?= go
+TIER ?= default
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+VW := $(VENV)/bin/videoworld
+TORCH_SPEC ?= torch==2.13.0
+STAMP := $(VENV)/.setup.stamp
+
+ifeq ($(filter $(DOMAIN),go robot),)
+$(error DOMAIN=$(DOMAIN) is not known: use DOMAIN=go or DOMAIN=robot)
+endif
+ifeq ($(filter $(TIER),smoke default paper),)
+$(error TIER=$(TIER) is not known: use TIER=smoke, default or paper)
+endif
+
+TIER_DIR := $(if $(filter default,$(TIER)),,/$(TIER))
+CFG := configs$(if $(filter robot,$(DOMAIN)),/robot)$(TIER_DIR)
+export VW_DATA ?= data$(TIER_DIR)
+export VW_RUNS ?= runs$(TIER_DIR)
+DATA := $(VW_DATA)/$(DOMAIN)
+RUNS := $(VW_RUNS)/$(DOMAIN)
+
+include stages/setup.mk
+include stages/data.mk
+-include stages/tokenizer.mk stages/ldm.mk stages/ar.mk stages/idm.mk stages/eval.mk
+
+.PHONY: all help test lint format clean-runs
+all: $(ALL_TARGETS) ## the main job: every stage of DOMAIN on the tier's configs
+	@echo "done: $(ALL_TARGETS) for DOMAIN=$(DOMAIN) TIER=$(TIER); runs in $(RUNS), report in $(RUNS)/report.md"
+
+test: setup ## run the test suite (fails if no test ran)
+	@$(PY) -m pytest -q $(PYTEST_ARGS); rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests: failing"; exit 1; fi; exit $$rc
+
+lint: setup ## ruff check and format check
+	$(VENV)/bin/ruff check videoworld data_recipes tests benchmarks
+	$(VENV)/bin/ruff format --check videoworld data_recipes tests benchmarks
+
+format: setup ## ruff format in place
+	$(VENV)/bin/ruff format videoworld data_recipes tests benchmarks
+	$(VENV)/bin/ruff check --fix videoworld data_recipes tests benchmarks
+
+clean-runs: ## remove the runs of DOMAIN and TIER (keeps data)
+	rm -rf $(RUNS)
+
+help: ## list the targets
+	@echo "usage: make TARGET [DOMAIN=go|robot] [TIER=smoke|default|paper]"
+	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | sort -u | \
+	  awk 'BEGIN {FS = ":.*## "}; {printf "  %-14s %s\n", $$1, $$2}'
