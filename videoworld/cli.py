@@ -69,6 +69,18 @@ def _usage() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
+    """Entry point. Missing inputs (data, checkpoints, engines) end with their message and exit
+    code 2 instead of a traceback; set ``VW_DEBUG=1`` to see the traceback."""
+    try:
+        _main(argv)
+    except FileNotFoundError as err:
+        if os.environ.get("VW_DEBUG"):
+            raise
+        print(f"videoworld: error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def _main(argv: Sequence[str] | None) -> None:
     from_shell = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in LIGHTNING_VERBS:

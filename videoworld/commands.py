@@ -7,4 +7,4 @@ Only names live here, so listing the commands imports nothing heavy.
 
 from videoworld.cli import register
 
-register("data", "shard-info", "videoworld.data.info:main", "print the manifest and a sample of a shard set")
+register("data", "shard-info", "videoworld.data.info:main", "print the manifest and first sample of a shard split")

@@ -1,0 +1,70 @@
+"""Every shipped YAML builds (LightningCLI, run=False), and the CLI reports bad keys clearly."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = sorted(p for p in (ROOT / "configs").rglob("*.yaml"))
+# Paper-tier and GPU configs are built on the CPU here; the rest of their settings are kept.
+CPU = ["--trainer.accelerator", "cpu", "--trainer.devices", "1", "--trainer.strategy", "auto",
+       "--trainer.precision", "32-true"]
+
+
+def build(config: Path, *extra: str):
+    import lightning as L
+    from lightning.pytorch.cli import LightningCLI
+
+    return LightningCLI(
+        model_class=L.LightningModule,
+        datamodule_class=L.LightningDataModule,
+        subclass_mode_model=True,
+        subclass_mode_data=True,
+        args=["--config", str(config), *CPU, *extra],
+        parser_kwargs={"parser_mode": "omegaconf"},
+        run=False,
+        auto_configure_optimizers=False,
+    )
+
+
+def test_there_are_configs():
+    assert CONFIGS, "no YAML under configs/"
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=[str(p.relative_to(ROOT / "configs")) for p in CONFIGS])
+def test_config_builds(config, vw_env):
+    cli = build(config)
+    assert cli.model is not None and cli.datamodule is not None
+    runs = vw_env["VW_RUNS"]
+    assert str(cli.trainer.logger.log_dir).startswith(runs), "run folder must follow VW_RUNS"
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "videoworld.cli", *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=120)
+
+
+@pytest.mark.parametrize("config", [c for c in CONFIGS if "smoke" in c.parts][:1])
+def test_unknown_key_is_named(config):
+    out = _cli("fit", "--config", str(config), "--model.init_args.no_such_key", "3")
+    assert out.returncode != 0 and "no_such_key" in out.stderr
+
+
+@pytest.mark.parametrize("config", [c for c in CONFIGS if "smoke" in c.parts][:1])
+def test_wrong_type_is_named(config):
+    out = _cli("fit", "--config", str(config), "--data.init_args.batch_size", "many")
+    assert out.returncode != 0 and "batch_size" in out.stderr
+
+
+def test_top_level_help_lists_commands():
+    out = _cli("--help")
+    assert out.returncode == 0 and "fit|validate|test|predict" in out.stdout
+
+
+def test_unknown_command_fails_clearly():
+    out = _cli("nonsense")
+    assert out.returncode != 0 and "unknown command 'nonsense'" in out.stderr
