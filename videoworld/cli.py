@@ -116,5 +116,7 @@ def _main(argv: Sequence[str] | None) -> None:
         raise SystemExit(result)
 
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # `python -m videoworld.cli`: use the importable module's registry
+    from videoworld.cli import main as _entry
+
+    _entry()

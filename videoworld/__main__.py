@@ -1,0 +1,3 @@
+from videoworld.cli import main
+
+main()
