@@ -1,0 +1,35 @@
+# data: recipes -> frames shards ($(DATA)/frames/{train,val,test}/), the input of every stage.
+# Go: the shipped GNU Go self-play games (data_recipes/go/games/, with their manifest) are
+# rendered to board videos; the test split carries the shipped oracle labels
+# (data_recipes/go/test_labels.json). REGEN_GAMES=1 regenerates the games first (hours at level 8:
+# see data_recipes/go/games/manifest.json for the command that made them).
+# Robot: the scripted expert in the PyBullet tabletop writes episodes and clips.
+GO_GAMES := data_recipes/go/games
+GO_LABELS := data_recipes/go/test_labels.json
+FRAMES := $(DATA)/frames/train/manifest.json
+GO_DATA_ARGS_smoke := --max-games 60 --test-games 10 --games-per-shard 10
+GO_DATA_ARGS_default :=
+GO_DATA_ARGS_paper := --image-size 256
+ROBOT_DATA_ARGS_smoke := --episodes-per-task 2
+ROBOT_DATA_ARGS_default :=
+ROBOT_DATA_ARGS_paper := --image-size 200
+
+.PHONY: data go-games
+data: $(FRAMES) ## make the frames shards of DOMAIN (go: renders the shipped games)
+ALL_TARGETS += data
+
+ifeq ($(DOMAIN),go)
+ifeq ($(REGEN_GAMES),1)
+$(FRAMES): go-games
+endif
+$(FRAMES): $(GO_GAMES)/manifest.json $(GO_LABELS) data_recipes/go_shards.py | setup
+	$(PY) -m data_recipes.go_shards --games $(GO_GAMES) --labels $(GO_LABELS) --out $(DATA)/frames $(GO_DATA_ARGS_$(TIER))
+	$(PY) -m data_recipes.go_stats --data $(DATA)/frames --out $(DATA)/stats
+
+go-games: | setup ## regenerate the shipped GNU Go self-play games (long: ~10 s a game per core)
+	$(PY) -m data_recipes.go_selfplay --out $(GO_GAMES) --games 1000 --levels 8
+	$(PY) -m data_recipes.go_label --games $(GO_GAMES) --out $(GO_LABELS)
+else
+$(FRAMES): data_recipes/robot_demos.py | setup
+	$(PY) -m data_recipes.robot_demos --out $(DATA) $(ROBOT_DATA_ARGS_$(TIER))
+endif
