@@ -40,6 +40,8 @@ class GameResult:
     referee: str = ""  # GNU Go final_score, e.g. "B+4.5"
     referee_agrees: bool | None = None
     illegal_by: str | None = None
+    first_try_illegal: dict[str, int] = field(default_factory=dict)  # per player name
+    genmoves: dict[str, int] = field(default_factory=dict)
     seconds: float = 0.0
 
     def score_of(self, name: str) -> float:
@@ -82,6 +84,10 @@ def play_game(black: dict, white: dict, game_id: int = 0, size: int = 9, komi: f
         while not board.is_over and len(board.moves) < max_moves:
             colour = board.to_move
             move = players[colour].genmove(board)
+            name = players[colour].name
+            res.genmoves[name] = res.genmoves.get(name, 0) + 1
+            if (getattr(players[colour], "last_stats", None) or {}).get("first_try_illegal"):
+                res.first_try_illegal[name] = res.first_try_illegal.get(name, 0) + 1
             if move == "resign":
                 res.winner, res.result = ("w" if colour == "b" else "b"), f"{'W' if colour == 'b' else 'B'}+R"
                 break
@@ -167,6 +173,12 @@ def summarise(results: list[GameResult]) -> dict:
             rec["wins"] += r.score_of(me)
     for rec in out["pairs"].values():
         rec["win_rate"] = rec["wins"] / rec["games"]
+    moves: dict[str, list[int]] = {}
+    for r in results:
+        for name, n in r.genmoves.items():
+            moves.setdefault(name, [0, 0])[0] += n
+            moves[name][1] += r.first_try_illegal.get(name, 0)
+    out["legal_first_try_pct"] = {n: 100 * (1 - bad / max(total, 1)) for n, (total, bad) in moves.items()}
     return out
 
 

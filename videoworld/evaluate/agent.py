@@ -1,0 +1,163 @@
+"""The VideoWorld Go agent (paper Sec. 3.3 and 5.1): board -> frame -> tokens -> AR -> move.
+
+For each move: render the board (the side to move shown as Black, as in training: for White the
+stone colours are swapped), tokenize it with the frozen tokenizer, let the AR transformer
+generate the latent codes and the next frame, and map them to a move with the IDM (``mover:
+idm``) or with the release's pixel reader (``mover: reader``: the one new stone between
+``read_board(x_t)`` and ``read_board(x_{t+1})``). The first candidate is greedy; when its move is
+illegal the agent draws ``max_retries`` sampled candidates (temperature ``retry_temperature``) in
+one batch and takes the first legal move among them, then passes. ``last_stats`` says whether
+the first proposal was illegal (the engine counts it for the legal rate).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from videoworld.go.board import BLACK, WHITE, Board, Move
+from videoworld.go.render import get_renderer, move_between, read_board
+
+PASS = 81
+
+
+def class_to_move(index: int, size: int = 9) -> Move:
+    return None if index == size * size else (index // size, index % size)
+
+
+def move_to_class(move: Move, size: int = 9) -> int:
+    return size * size if move is None else move[0] * size + move[1]
+
+
+def as_black(grid: np.ndarray, to_move: str) -> np.ndarray:
+    """The grid as the model sees it: the side to move is Black."""
+    if to_move == "b":
+        return grid
+    swapped = grid.copy()
+    swapped[grid == BLACK], swapped[grid == WHITE] = WHITE, BLACK
+    return swapped
+
+
+def _require(path: Path, target: str, what: str) -> Path:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} checkpoint {path} not found: run '{target}' first")
+    return path
+
+
+@dataclass
+class AgentConfig:
+    """How the agent turns generated frames and codes into a move."""
+
+    mover: str = "idm"  # "idm" or "reader"
+    max_retries: int = 8
+    retry_temperature: float = 1.0
+    retry_top_k: int = 0
+    image_size: int = 64
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+class VideoWorldAgent:
+    """Batched move prediction for positions (offline metrics) and single moves (play)."""
+
+    def __init__(self, ar: Any, idm: Any | None = None, mover: str = "idm", max_retries: int = 8,
+                 retry_temperature: float = 1.0, retry_top_k: int = 0, seed: int = 0) -> None:
+        if mover not in ("idm", "reader"):
+            raise ValueError(f"mover must be 'idm' or 'reader', got {mover!r}")
+        if mover == "idm" and idm is None:
+            raise ValueError("mover 'idm' needs an IDM checkpoint (or use mover: reader)")
+        self.ar, self.idm, self.mover = ar.eval(), (idm.eval() if idm is not None else None), mover
+        self.tokenizer = ar.tokenizer
+        if self.tokenizer is None:
+            raise ValueError("the AR checkpoint has no tokenizer_ckpt: the agent needs it to see boards")
+        self.max_retries, self.retry_temperature, self.retry_top_k = max_retries, retry_temperature, retry_top_k
+        self.generator = torch.Generator().manual_seed(seed)
+        self.video_only = not getattr(ar, "uses_codes", True)
+
+    @torch.no_grad()
+    def propose(self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0) -> dict[str, torch.Tensor]:
+        """Frames uint8 [B, 3, S, S] of Black-to-move boards -> move ``logits`` [B, 82] (or reader
+        moves as one-hot), the generated ``next_frame`` and ``codes``."""
+        tokens = self.tokenizer.encode(frames)
+        gen = self.ar.generate_move(tokens, temperature=temperature, top_k=top_k,
+                                    generator=self.generator if temperature > 0 else None)
+        next_frame = gen["next_frame"]
+        if self.mover == "reader":
+            logits = torch.full((frames.shape[0], PASS + 1), -1e9)
+            for i in range(frames.shape[0]):
+                before = read_board(frames[i].permute(1, 2, 0).numpy()).grid
+                after_img = (next_frame[i].clamp(0, 1) * 255).round().byte().permute(1, 2, 0).numpy()
+                move = move_between(before, read_board(after_img).grid)
+                logits[i, PASS if move in (None, "unknown") else move_to_class(move)] = 0.0
+        else:
+            codes = gen.get("codes")
+            logits = self.idm.predict_move(next_frame, codes, frames)
+        return {"logits": logits, "next_frame": next_frame, "codes": gen.get("codes")}
+
+    def render(self, board: Board) -> torch.Tensor:
+        grid = as_black(board.grid, board.to_move)
+        img = get_renderer(self.tokenizer.hparams.image_size, board.size).render(grid)
+        return torch.from_numpy(img).permute(2, 0, 1).unsqueeze(0).contiguous()
+
+    def choose(self, board: Board) -> tuple[Move, dict[str, Any]]:
+        """A legal move for the side to move (pass after ``max_retries`` illegal candidates)."""
+        start = time.perf_counter()
+        frame = self.render(board)
+        first = int(self.propose(frame)["logits"][0].argmax())
+        stats = {"first_try_illegal": False, "retries": 0}
+        move = class_to_move(first, board.size)
+        if move is None or board.is_legal(move):
+            stats["ms"] = (time.perf_counter() - start) * 1e3
+            return move, stats
+        stats["first_try_illegal"] = True
+        if self.max_retries > 0:
+            batch = frame.expand(self.max_retries, -1, -1, -1)
+            logits = self.propose(batch, self.retry_temperature, self.retry_top_k)["logits"]
+            for i, idx in enumerate(logits.argmax(-1).tolist()):
+                stats["retries"] = i + 1
+                cand = class_to_move(idx, board.size)
+                if cand is None or board.is_legal(cand):
+                    stats["ms"] = (time.perf_counter() - start) * 1e3
+                    return cand, stats
+        stats["ms"] = (time.perf_counter() - start) * 1e3
+        return None, stats
+
+
+class VideoWorldPlayer:
+    """The agent as an arena / GTP player, built from checkpoint paths (picklable spec)."""
+
+    def __init__(self, ar_ckpt: str = "runs/go/ar/checkpoints/best.ckpt",
+                 idm_ckpt: str | None = "runs/go/idm/checkpoints/best.ckpt", mover: str = "idm",
+                 max_retries: int = 8, seed: int = 0, name: str = "videoworld",
+                 config: str | None = None, threads: int = 1) -> None:
+        from videoworld.ar.module import ARModule
+
+        torch.set_num_threads(threads)
+        self.name = name
+        ar = ARModule.load_from_checkpoint(_require(Path(ar_ckpt), "make ar", "AR"), map_location="cpu")
+        idm = None
+        if mover == "idm":
+            from videoworld.idm.module import load_idm
+
+            idm = load_idm(_require(Path(idm_ckpt), "make idm", "IDM"))
+        self.agent = VideoWorldAgent(ar, idm, mover=mover, max_retries=max_retries, seed=seed)
+        self.last_stats: dict[str, Any] = {}
+
+    def reset(self, size: int, komi: float) -> None:
+        if size != 9:
+            raise ValueError(f"board size {size}: the model was trained on 9x9")
+
+    def genmove(self, board: Board) -> Move:
+        move, self.last_stats = self.agent.choose(board)
+        return move
+
+    def observe(self, colour: str, move: Move) -> None:
+        pass
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,166 @@
+"""The Go evaluation stage as a LightningModule (paper Sec. 5.1, Table 1).
+
+``videoworld test --config configs/eval.yaml`` (``make eval``) streams the test positions and the
+arena's seeds from :class:`~videoworld.evaluate.go_data.GoEvalData`:
+
+- test positions (dataloader 0): every agent proposes a first-try move for x_t; legal rate,
+  Best-Action Acc and Action-Value against the stored GNU Go level 10 labels; a strip of the
+  generated next frames beside the real ones.
+- arena seeds (dataloader 1): each seed is one game of a pairing (each agent against each
+  opponent, plus a ladder among the reference players so that Elo is anchored), colours
+  alternating, played in parallel worker processes and saved as SGF.
+
+At the end it fits Elo (GNU Go level 10 anchored, :mod:`videoworld.evaluate.elo`), writes
+``eval.json`` in the run folder, logs scalars to TensorBoard and writes the report
+(:mod:`videoworld.evaluate.report`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import torch
+
+from videoworld.evaluate.agent import VideoWorldAgent, _require, class_to_move
+from videoworld.evaluate.arena import GameResult, run_arena, save_results, summarise
+from videoworld.evaluate.elo import DEFAULT_ANCHOR, fit_elo
+from videoworld.evaluate.go_metrics import MoveScores, board_of
+from videoworld.evaluate.players import RandomPlayer
+
+OPPONENTS = {
+    "random": {"kind": "random", "name": "random"},
+    **{f"gnugo-l{lv}": {"kind": "gtp", "level": lv, "name": f"gnugo-l{lv}"} for lv in (1, 5, 10)},
+}
+
+
+class GoEvalModule(L.LightningModule):
+    """Closed-loop and offline evaluation of VideoWorld and its baselines on 9x9 Go.
+
+    Args:
+        ar_ckpt: the VideoWorld AR checkpoint (its tokenizer comes from its own hparams).
+        video_only_ckpt: the video-only baseline (``ldm: none``); ``None`` leaves it out.
+        idm_ckpt: the IDM; with ``mover: reader`` it is not used.
+        mover: ``idm`` or ``reader`` (the release's pixel reader).
+        max_retries: sampled candidates tried after an illegal first proposal (then pass).
+        opponents: arena opponents of each agent, names from :data:`OPPONENTS`.
+        ladder: extra reference pairings played among opponents (anchor the Elo scale).
+        arena_workers: processes playing games in parallel.
+        report: where the markdown report goes (JSON and PNGs beside it).
+    """
+
+    def __init__(self, ar_ckpt: Path = Path("runs/go/ar/checkpoints/best.ckpt"),
+                 video_only_ckpt: Path | None = Path("runs/go/ar_video_only/checkpoints/best.ckpt"),
+                 idm_ckpt: Path | None = Path("runs/go/idm/checkpoints/best.ckpt"),
+                 mover: str = "idm", max_retries: int = 8,
+                 opponents: list[str] = ["random", "gnugo-l1", "gnugo-l5", "gnugo-l10"],  # noqa: B006
+                 ladder: list[list[str]] = [["random", "gnugo-l1"], ["gnugo-l1", "gnugo-l10"],  # noqa: B006
+                                            ["gnugo-l5", "gnugo-l10"]],
+                 arena_workers: int = 2, max_moves: int = 250, referee: bool = True,
+                 report: Path = Path("runs/go/report.md"), strip_size: int = 8, seed: int = 0) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        for name in [*opponents, *(p for pair in ladder for p in pair)]:
+            if name not in OPPONENTS:
+                raise ValueError(f"unknown opponent {name!r}: choose from {sorted(OPPONENTS)}")
+        self.agents: dict[str, VideoWorldAgent] = {}
+        self.scores: dict[str, MoveScores] = {}
+        self.games: list[GameResult] = []
+        self.strip: list[torch.Tensor] = []
+        self._random = RandomPlayer(seed=seed)
+
+    # ------------------------------------------------------------------ setup
+    def agent_specs(self) -> dict[str, dict[str, Any]]:
+        hp = self.hparams
+        specs = {"videoworld": {"kind": "videoworld", "ar_ckpt": str(hp.ar_ckpt), "mover": hp.mover,
+                                "idm_ckpt": str(hp.idm_ckpt) if hp.idm_ckpt else None,
+                                "max_retries": hp.max_retries, "name": "videoworld"}}
+        if hp.video_only_ckpt:
+            specs["video-only"] = dict(specs["videoworld"], ar_ckpt=str(hp.video_only_ckpt), name="video-only")
+        return specs
+
+    def setup(self, stage: str) -> None:
+        from videoworld.ar.module import ARModule
+        from videoworld.idm.module import load_idm
+
+        hp = self.hparams
+        idm = load_idm(_require(hp.idm_ckpt, "make idm", "IDM")) if hp.mover == "idm" else None
+        for name, spec in self.agent_specs().items():
+            target = "make ar" if name == "videoworld" else "make ar_video_only"
+            ar = ARModule.load_from_checkpoint(_require(Path(spec["ar_ckpt"]), target, "AR"), map_location="cpu")
+            self.agents[name] = VideoWorldAgent(ar, idm, mover=hp.mover, max_retries=hp.max_retries, seed=hp.seed)
+            self.scores[name] = MoveScores()
+        self.scores["random"] = MoveScores()
+
+    # ------------------------------------------------------------------ steps
+    def test_step(self, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> None:
+        if dataloader_idx == 0:
+            self._positions(batch, batch_idx)
+        else:
+            self._arena(batch)
+
+    def _positions(self, batch: dict, batch_idx: int) -> None:
+        frames = batch["frames"]  # [B, 2, 3, S, S] uint8: x_t and the true x_{t+1}
+        boards = [board_of(m) for m in batch["meta"]]
+        for name, agent in self.agents.items():
+            out = agent.propose(frames[:, 0])
+            for board, meta, idx in zip(boards, batch["meta"], out["logits"].argmax(-1).tolist()):
+                self.scores[name].add(board, class_to_move(idx, board.size), meta["oracle"])
+            if name == "videoworld" and batch_idx == 0:
+                n = self.hparams.strip_size
+                gen = (out["next_frame"][:n].clamp(0, 1) * 255).round().byte()
+                self.strip = [frames[:n, 0], frames[:n, 1], gen]
+        for board, meta in zip(boards, batch["meta"]):
+            self.scores["random"].add(board, self._random.genmove(board), meta["oracle"])
+
+    def pairings(self) -> list[tuple[dict, dict]]:
+        pairs = [(spec, OPPONENTS[o]) for spec in self.agent_specs().values() for o in self.hparams.opponents]
+        pairs += [(OPPONENTS[a], OPPONENTS[b]) for a, b in self.hparams.ladder]
+        return pairs
+
+    def _arena(self, seeds: list[int]) -> None:
+        pairs = self.pairings()
+        hp = self.hparams
+        sgf_dir = Path(self.trainer.log_dir or ".") / "games"
+        jobs = []
+        for seed in seeds:
+            i = seed - self.trainer.datamodule.first_seed
+            a, b = pairs[i % len(pairs)]
+            b = dict(b, seed=seed) if b.get("kind") in ("gtp", "random") else b
+            a = dict(a, seed=seed + 1) if a.get("kind") in ("gtp", "random") else a
+            black, white = (a, b) if (i // len(pairs)) % 2 == 0 else (b, a)
+            jobs.append(dict(black=black, white=white, game_id=seed, max_moves=hp.max_moves,
+                             referee=None if not hp.referee else "gnugo --mode gtp --level 1 --chinese-rules",
+                             sgf_dir=sgf_dir))
+        self.games.extend(run_arena(jobs, workers=hp.arena_workers, progress=False))
+
+    # ------------------------------------------------------------------ results
+    def on_test_epoch_end(self) -> None:
+        results: dict[str, Any] = {"offline": {k: v.as_dict() for k, v in self.scores.items()}}
+        for name, vals in results["offline"].items():
+            for key, value in vals.items():
+                self.log(f"test/{name}/{key}", float(value), add_dataloader_idx=False)
+        if self.games:
+            played = [g for g in self.games if not g.void]
+            results["arena"] = summarise(self.games)
+            if any(DEFAULT_ANCHOR[0] in (g.black, g.white) for g in played):
+                ratings = fit_elo([(g.black, g.white, g.score_of(g.black)) for g in played])
+                results["elo"] = {n: vars(r) for n, r in ratings.items()}
+                for n, r in ratings.items():
+                    self.log(f"test/elo/{n}", r.elo, add_dataloader_idx=False)
+            save_results(self.games, Path(self.trainer.log_dir or ".") / "games.json")
+        log_dir = Path(self.trainer.log_dir or ".")
+        log_dir.mkdir(parents=True, exist_ok=True)
+        (log_dir / "eval.json").write_text(json.dumps(results, indent=1))
+        from videoworld.evaluate.report import write_go_report
+
+        write_go_report(results, self.strip, Path(self.hparams.report))
+        if self.strip and self.logger is not None and hasattr(self.logger.experiment, "add_images"):
+            # rows: x_t | true x_{t+1} | generated x_{t+1}
+            rows = torch.cat([torch.cat(list(part), dim=-1) for part in self.strip], dim=-2)
+            self.logger.experiment.add_images("test/strip", rows.unsqueeze(0), dataformats="NCHW")
+
+    def configure_optimizers(self):
+        return None
