@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import importlib
+import inspect
 import os
 import sys
 from collections.abc import Sequence
@@ -111,8 +112,9 @@ def _main(argv: Sequence[str] | None) -> None:
     module_name, func_name = target.split(":")
     func = getattr(importlib.import_module(module_name), func_name)
     prog = f"videoworld {verb} {sub}".strip()
-    result = func(rest, prog=prog)
-    if isinstance(result, int) and result:
+    takes_prog = "prog" in inspect.signature(func).parameters
+    result = func(rest, prog=prog) if takes_prog else func(rest)
+    if isinstance(result, int) and not isinstance(result, bool) and result:
         raise SystemExit(result)
 
 
