@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import random
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from functools import partial
 from pathlib import Path
 from typing import Any, ClassVar
@@ -132,6 +132,15 @@ class ShardDataModule(L.LightningDataModule):
         size = frames.shape[0]
         return {"frames": frames.unflatten(1, (-1, size)).permute(1, 3, 0, 2).contiguous()}
 
+    def sample_filter(self, split: str, train: bool) -> Callable[[dict], bool] | None:
+        """Optional predicate on raw samples (``__key__`` and undecoded members), applied before
+        shuffling and decoding (the IDM keeps its labelled subset this way). Default: keep all."""
+        return None
+
+    def shard_counts(self, split: str, train: bool) -> list[int]:
+        """Samples per shard that :meth:`sample_filter` keeps, in shard order (sizes the epoch)."""
+        return list(self.manifest(split)["shard_counts"].values())
+
     # -- plumbing ------------------------------------------------------------------------------
     def split_dir(self, source: str, split: str) -> Path:
         return self.data_dir / source / split
@@ -169,6 +178,9 @@ class ShardDataModule(L.LightningDataModule):
             if train:
                 stages.append(wds.detshuffle(bufsize=len(names), seed=rng_seed))
         stages.append(partial(_zip_sources, roots=roots, members=self.sources))
+        keep = self.sample_filter(split, train)
+        if keep is not None:
+            stages.append(wds.select(keep))
         if train and self.hparams.shuffle_buffer > 1:
             stages.append(wds.shuffle(self.hparams.shuffle_buffer, rng=random.Random(rng_seed)))
         members = wanted_all(self.sources)
@@ -198,7 +210,7 @@ class ShardDataModule(L.LightningDataModule):
             if not self.hparams.epoch_samples:
                 raise ValueError("resampled: true needs epoch_samples (samples per rank per epoch)")
             return loader.with_epoch(nbatches=math.ceil(self.hparams.epoch_samples / bs))
-        counts = list(self.manifest(split)["shard_counts"].values())
+        counts = self.shard_counts(split, train)
         per_rank = _rank_batches(counts, world, max(workers, 1), bs)
         n = min(per_rank)
         if self.hparams.epoch_samples:

@@ -1,0 +1,47 @@
+# AR transformer (VideoWorld, paper Sec. 3.3), CPU default: trains within ~12 min on 2 cores.
+# Vocabulary sizes, H and grid must match the tokenizer (codebook_size, grid) and the LDM
+# (num_codes, H) configs. Deviations from Table A.1 for the short CPU run: lr 1e-3 with 100
+# warm-up steps (the paper: 3e-5 / 3e4 over 1e6 steps), batch 32.
+seed_everything: 0
+trainer:
+  accelerator: cpu
+  precision: bf16-mixed
+  max_steps: 1500
+  val_check_interval: 250
+  check_val_every_n_epoch: null
+  limit_val_batches: 20
+  log_every_n_steps: 20
+  gradient_clip_val: 1.0
+  enable_progress_bar: false
+  logger:
+    class_path: lightning.pytorch.loggers.TensorBoardLogger
+    init_args: {save_dir: "${oc.env:VW_RUNS,runs}/go", name: ar, version: ""}
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args:
+        dirpath: "${oc.env:VW_RUNS,runs}/go/ar/checkpoints"
+        filename: best
+        monitor: val/loss
+        save_last: true
+        enable_version_counter: false
+model:
+  class_path: videoworld.ar.module.ARModule
+  init_args:
+    model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 160}
+    layout: {domain: go, frame_vocab: 1000, code_vocab: 1000, H: 5, grid: [8, 8]}
+    optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
+    predict: codes+video
+    ldm: codes
+    constrained_loss: true
+    tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/go/tokenizer/checkpoints/best.ckpt"
+    image_every_n_steps: 500
+    num_images: 4
+    gen_val_batches: 2
+data:
+  class_path: videoworld.ar.data.ARData
+  init_args:
+    data_dir: "${oc.env:VW_DATA,data}/go"
+    batch_size: 32
+    num_workers: 1
+    shuffle_buffer: 2000
+    ldm: codes

@@ -1,0 +1,46 @@
+# IDM (supplement A), CPU default: predicted next frame (+ current frame) and H LDM codes -> Go move.
+# Only stage that reads labels: a labelled subset of the train games (data.label_fraction /
+# data.label_games), validation on the whole val split. Metrics: runs/go/idm/idm_metrics.json.
+seed_everything: 0
+trainer:
+  accelerator: cpu
+  precision: 32-true
+  max_steps: 1500
+  check_val_every_n_epoch: null
+  val_check_interval: 250
+  log_every_n_steps: 20
+  logger:
+    class_path: lightning.pytorch.loggers.TensorBoardLogger
+    init_args: {save_dir: "${oc.env:VW_RUNS,runs}/go", name: idm, version: ""}
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args:
+        dirpath: "${oc.env:VW_RUNS,runs}/go/idm/checkpoints"
+        filename: best
+        monitor: val/loss
+        save_last: true
+        enable_version_counter: false
+model:
+  class_path: videoworld.idm.module.IDMModule
+  init_args:
+    domain: go
+    ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
+    fsq_levels: [8, 8, 8, 5, 5, 5]
+    board_size: 9
+    stack_current: true      # x_t stacked before x_{t+1}: 6 input channels
+    input_size: 64           # frames resized for the CPU (a 9x9 board needs ~7 px per point)
+    width: 512
+    hidden: 512
+    lr: 1.0e-4
+    weight_decay: 0.01
+data:
+  class_path: videoworld.idm.data.IDMData
+  init_args:
+    data_dir: "${oc.env:VW_DATA,data}/go"
+    domain: go
+    batch_size: 32
+    num_workers: 0
+    shuffle_buffer: 1000
+    label_fraction: 0.2      # share of train games with labels ("few labels")
+    label_games: null
+    seed: 0

@@ -1,0 +1,294 @@
+"""Robot video recipe: scripted-expert episodes of the CALVIN-like tabletop -> WebDataset shards.
+
+VideoWorld (Ren et al., CVPR 2025, Sec. 4.3) learns CALVIN's Push, Open/Close and Turn on/off
+tasks from video. We cannot download CALVIN, so this recipe records our scripted expert
+(:mod:`videoworld.envs.expert`) in our PyBullet rebuild of the scene and writes two datasets
+(see "Robot data" in docs/ARCHITECTURE.md):
+
+- ``<out>/frames/<split>/``: one sample per clip, key ``e{episode:06d}_t{step:04d}``;
+  ``frames.png`` holds the 1+H frames ``step, step+s, ..., step+H*s`` (s = frame stride) tiled
+  horizontally, ``meta.json`` the clip's H*s relative actions (CALVIN scaling), robot_obs and
+  scene_obs of its frames, instruction, task, success, episode and step.
+- ``<out>/episodes/<split>/``: one sample per episode, key ``e{episode:06d}``; ``frames.png``
+  (all T+1 frames tiled), ``actions.npy`` [T, 7], ``robot_obs.npy`` [T+1, 15], ``scene_obs.npy``
+  [T+1, 24], ``meta.json`` (task, instruction, success, ...): full histories for closed-loop work.
+
+Shard ``i`` of a split holds episodes ``i*E .. i*E+E-1`` (E = --episodes-per-shard); workers write
+shards with ``write_shard`` and the main process records them, so a killed run resumes where it
+stopped. Episode ``e`` does task ``tasks[e % len(tasks)]`` (val ids start at 500000).
+Usage::
+
+    python -m data_recipes.robot_demos --out data/robot --train-episodes 288 --val-episodes 48
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+RECIPE = "robot_demos"
+RECIPE_VERSION = "1"
+VAL_EPISODE_OFFSET = 500_000
+
+
+@dataclass
+class RobotDemosConfig:
+    """Parameters of the robot recipe (they are stored in the manifests).
+
+    Attributes:
+        out: dataset root (frames/ and episodes/ are created below it).
+        train_episodes: expert episodes in the train split.
+        val_episodes: expert episodes in the val split.
+        episodes_per_shard: episodes per shard (the unit of parallel, resumable work).
+        image_size: static camera image side in pixels (CALVIN: 200; CPU default 64).
+        gripper_camera: also record the gripper camera (``frames_gripper.png``).
+        gripper_image_size: gripper camera image side (CALVIN: 84).
+        H: frames after the first one in a clip (release CALVIN config: 9).
+        frame_stride: control steps between consecutive clip frames.
+        clip_every: control steps between the starts of consecutive clips of an episode.
+        seed: base seed; episode e is reset with seed * 1_000_003 + e.
+        tasks: task names (default: all 12).
+        keep_failures: keep episodes in which the expert failed (flagged success=false).
+        val_instructions: phrasings used in the val split ("train" or "heldout").
+        max_steps: episode limit (CALVIN: 360).
+        give_up: stop an episode this many steps after the expert's plan ended without success.
+        workers: worker processes.
+    """
+
+    out: str = field(default_factory=lambda: os.path.join(os.environ.get("VW_DATA", "data"), "robot"))
+    train_episodes: int = 288
+    val_episodes: int = 48
+    episodes_per_shard: int = 8
+    image_size: int = 64
+    gripper_camera: bool = False
+    gripper_image_size: int = 84
+    H: int = 9
+    frame_stride: int = 1
+    clip_every: int = 3
+    seed: int = 0
+    tasks: tuple[str, ...] = ()
+    keep_failures: bool = False
+    val_instructions: str = "train"
+    max_steps: int = 360
+    give_up: int = 30
+    workers: int = 2
+
+    def params(self) -> dict:
+        """The fields that define the data (a resumed run must use the same ones)."""
+        d = asdict(self)
+        for k in ("out", "workers", "train_episodes", "val_episodes"):
+            d.pop(k)
+        d["tasks"] = list(d["tasks"])
+        return d
+
+
+_ENV = {}
+
+
+def _env(cfg: RobotDemosConfig):
+    from videoworld.envs.tabletop import TabletopEnv
+
+    key = (cfg.image_size, cfg.gripper_camera, cfg.gripper_image_size, cfg.max_steps)
+    if key not in _ENV:
+        cams = ("static", "gripper") if cfg.gripper_camera else ("static",)
+        _ENV[key] = TabletopEnv(image_size=cfg.image_size, cameras=cams,
+                                gripper_image_size=cfg.gripper_image_size, max_episode_steps=cfg.max_steps)
+    return _ENV[key]
+
+
+def record_episode(cfg: RobotDemosConfig, episode: int, split: str) -> dict:
+    """Roll out the expert for ``episode`` and return its frames, actions and states."""
+    from videoworld.envs.expert import run_expert_episode
+    from videoworld.envs.tasks import TASK_NAMES
+
+    tasks = list(cfg.tasks) or list(TASK_NAMES)
+    local = episode - (VAL_EPISODE_OFFSET if split == "val" else 0)
+    task = tasks[local % len(tasks)]
+    env = _env(cfg)
+    env.instruction_split = cfg.val_instructions if split == "val" else "train"
+    seed = cfg.seed * 1_000_003 + episode
+    rec = {"static": [], "gripper": [], "actions": [], "robot_obs": [], "scene_obs": []}
+
+    def keep(obs, action=None, info=None):
+        rec["static"].append(obs["rgb_static"])
+        if cfg.gripper_camera:
+            rec["gripper"].append(obs["rgb_gripper"])
+        rec["robot_obs"].append(obs["robot_obs"])
+        rec["scene_obs"].append(obs["scene_obs"])
+        if action is not None:
+            rec["actions"].append(action)
+
+    result = run_expert_episode(env, seed, options={"task": task}, on_reset=lambda o, i: keep(o), on_step=keep,
+                                give_up=cfg.give_up)
+    return {
+        "episode": episode, "seed": seed, "split": split, "task": task,
+        "instruction": result["instruction"], "instruction_split": env.instruction_split,
+        "success": result["success"], "num_steps": result["steps"],
+        "static": np.stack(rec["static"]), "gripper": np.stack(rec["gripper"]) if rec["gripper"] else None,
+        "actions": np.stack(rec["actions"]).astype(np.float32),
+        "robot_obs": np.stack(rec["robot_obs"]).astype(np.float32),
+        "scene_obs": np.stack(rec["scene_obs"]).astype(np.float32),
+    }
+
+
+def _tile(frames: np.ndarray) -> np.ndarray:
+    """[N, S, S, 3] -> [S, N*S, 3] (frame k in columns k*S:(k+1)*S)."""
+    n, s, _, c = frames.shape
+    return np.ascontiguousarray(frames.transpose(1, 0, 2, 3).reshape(s, n * s, c))
+
+
+def episode_meta(ep: dict) -> dict:
+    from videoworld.envs.tasks import TASKS
+
+    keys = ("episode", "seed", "split", "task", "instruction", "instruction_split", "success", "num_steps")
+    return {**{k: ep[k] for k in keys}, "group": TASKS[ep["task"]].group}
+
+
+def clip_samples(ep: dict, cfg: RobotDemosConfig) -> list[dict]:
+    """The clips of one episode: 1+H frames with stride ``frame_stride``, one every ``clip_every`` steps."""
+    span = cfg.H * cfg.frame_stride
+    out = []
+    for t in range(0, ep["num_steps"] - span + 1, cfg.clip_every):
+        idx = list(range(t, t + span + 1, cfg.frame_stride))
+        meta = {**episode_meta(ep), "step": t, "H": cfg.H, "frame_stride": cfg.frame_stride,
+                "frame_steps": idx, "actions": ep["actions"][t:t + span].tolist(),
+                "robot_obs": ep["robot_obs"][idx].tolist(), "scene_obs": ep["scene_obs"][idx].tolist()}
+        sample = {"__key__": f"e{ep['episode']:06d}_t{t:04d}", "frames.png": _tile(ep["static"][idx]), "meta.json": meta}
+        if ep["gripper"] is not None:
+            sample["frames_gripper.png"] = _tile(ep["gripper"][idx])
+        out.append(sample)
+    return out
+
+
+def episode_sample(ep: dict) -> dict:
+    sample = {"__key__": f"e{ep['episode']:06d}", "frames.png": _tile(ep["static"]),
+              "actions.npy": ep["actions"], "robot_obs.npy": ep["robot_obs"],
+              "scene_obs.npy": ep["scene_obs"], "meta.json": episode_meta(ep)}
+    if ep["gripper"] is not None:
+        sample["frames_gripper.png"] = _tile(ep["gripper"])
+    return sample
+
+
+def write_unit(job: tuple[RobotDemosConfig, str, int, list[int]]) -> dict:
+    """Worker: record the episodes of shard ``index`` of ``split`` and write both shards."""
+    from videoworld.data.shards import write_shard
+
+    cfg, split, index, episodes = job
+    t0 = time.time()
+    eps = [record_episode(cfg, e, split) for e in episodes]
+    frames = sum(e["num_steps"] + 1 for e in eps)
+    kept = [e for e in eps if e["success"] or cfg.keep_failures]
+    root = Path(cfg.out)
+    n_clips = write_shard(root / "frames" / split, index, (c for e in kept for c in clip_samples(e, cfg)))
+    n_eps = write_shard(root / "episodes" / split, index, (episode_sample(e) for e in kept))
+    return {"split": split, "index": index, "clips": n_clips, "episodes": n_eps, "frames": frames,
+            "successes": sum(e["success"] for e in eps), "attempts": len(eps), "seconds": time.time() - t0}
+
+
+def _check_params(split_dir: Path, params: dict) -> None:
+    import json
+
+    manifest = split_dir / "manifest.json"
+    if manifest.is_file():
+        old = json.loads(manifest.read_text()).get("params")
+        if old is not None and old != params:
+            diff = {k: (old.get(k), v) for k, v in params.items() if old.get(k) != v}
+            raise SystemExit(f"{split_dir} was made with other parameters {diff} (old, new): "
+                             f"delete it or rerun with the same arguments")
+
+
+def generate(cfg: RobotDemosConfig, progress: bool = True) -> dict:
+    """Write (or complete) the train and val splits of both datasets; returns a summary."""
+    from tqdm import tqdm
+
+    from videoworld.data.shards import ShardSetWriter
+    from videoworld.envs.tasks import TASK_NAMES
+
+    bad = [t for t in cfg.tasks if t not in TASK_NAMES]
+    if bad:
+        raise ValueError(f"unknown tasks {bad}: choose from {', '.join(TASK_NAMES)}")
+    root, params = Path(cfg.out), cfg.params()
+    writers, jobs = {}, []
+    for split, count, offset in (("train", cfg.train_episodes, 0), ("val", cfg.val_episodes, VAL_EPISODE_OFFSET)):
+        for kind in ("frames", "episodes"):
+            _check_params(root / kind / split, params)
+            writers[kind, split] = ShardSetWriter(root / kind / split, RECIPE, RECIPE_VERSION)
+        for index, start in enumerate(range(0, count, cfg.episodes_per_shard)):
+            if all(writers[k, split].done(index) for k in ("frames", "episodes")):
+                continue
+            eps = list(range(offset + start, offset + min(start + cfg.episodes_per_shard, count)))
+            jobs.append((cfg, split, index, eps))
+    t0, frames, attempts, successes = time.time(), 0, 0, 0
+    bar = tqdm(total=len(jobs), desc="robot demos (shards)", disable=not progress)
+    ctx = get_context("spawn")
+    pool = ctx.Pool(cfg.workers) if cfg.workers > 1 and len(jobs) > 1 else None
+    try:
+        results = pool.imap_unordered(write_unit, jobs) if pool else map(write_unit, jobs)
+        for r in results:
+            writers["frames", r["split"]].record(r["index"], r["clips"])
+            writers["episodes", r["split"]].record(r["index"], r["episodes"])
+            frames, attempts, successes = frames + r["frames"], attempts + r["attempts"], successes + r["successes"]
+            bar.update(1)
+            bar.set_postfix(fps=f"{frames / max(time.time() - t0, 1e-9):.0f}", success=f"{successes}/{attempts}")
+    finally:
+        bar.close()
+        if pool:
+            pool.close()
+            pool.join()
+    s, gs = cfg.image_size, cfg.gripper_image_size
+    common = dict(source="videoworld.envs scripted expert in the CALVIN-like PyBullet tabletop",
+                  params=params, H=cfg.H, image_size=s, frame_stride=cfg.frame_stride)
+    for split in ("train", "val"):
+        clip_shapes = {"frames.png": [s, (1 + cfg.H) * s, 3]}
+        ep_shapes = {"frames.png": [s, "(T+1)*S", 3], "actions.npy": ["T", 7],
+                     "robot_obs.npy": ["T+1", 15], "scene_obs.npy": ["T+1", 24]}
+        if cfg.gripper_camera:
+            clip_shapes["frames_gripper.png"] = [gs, (1 + cfg.H) * gs, 3]
+            ep_shapes["frames_gripper.png"] = [gs, "(T+1)*S", 3]
+        writers["frames", split].finish(**common, shapes=clip_shapes, dtypes={"frames.png": "uint8"})
+        writers["episodes", split].finish(**common, shapes=ep_shapes,
+                                          dtypes={"frames.png": "uint8", "actions.npy": "float32",
+                                                  "robot_obs.npy": "float32", "scene_obs.npy": "float32"})
+    elapsed = time.time() - t0
+    return {"shards_written": len(jobs), "frames": frames, "seconds": elapsed,
+            "frames_per_s": frames / max(elapsed, 1e-9), "successes": successes, "attempts": attempts}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="robot-demos", description=__doc__.split("\n\n")[0])
+    d = RobotDemosConfig()
+    ap.add_argument("--out", default=d.out, help="dataset root (default $VW_DATA/robot)")
+    for name in ("train_episodes", "val_episodes", "episodes_per_shard", "image_size", "gripper_image_size",
+                 "H", "frame_stride", "clip_every", "seed", "max_steps", "give_up", "workers"):
+        ap.add_argument(f"--{name.replace('_', '-')}", dest=name, type=int, default=getattr(d, name))
+    ap.add_argument("--gripper-camera", action="store_true", help="also record the gripper camera")
+    ap.add_argument("--keep-failures", action="store_true", help="keep failed expert episodes")
+    ap.add_argument("--val-instructions", choices=("train", "heldout"), default=d.val_instructions)
+    ap.add_argument("--tasks", nargs="*", default=[], help="task names (default: all 12)")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = vars(build_parser().parse_args(argv))
+    quiet = args.pop("quiet")
+    args["tasks"] = tuple(args["tasks"])
+    cfg = RobotDemosConfig(**args)
+    for name in ("H", "frame_stride", "clip_every", "episodes_per_shard", "image_size", "workers"):
+        if getattr(cfg, name) < 1:
+            raise SystemExit(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
+    summary = generate(cfg, progress=not quiet)
+    print(f"robot demos: {summary['shards_written']} shards written, {summary['frames']} frames in "
+          f"{summary['seconds']:.0f} s ({summary['frames_per_s']:.1f} frames/s), expert success "
+          f"{summary['successes']}/{summary['attempts']} -> {cfg.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,104 @@
+"""IDM model (supplement A): ResNet-18 trunk size, shapes of both heads, code table, Go reader."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from videoworld.idm.data import action_label, move_label
+from videoworld.idm.model import InverseDynamicsModel, ResNet18Trunk, fsq_code_table
+from videoworld.idm.module import IDMModule
+from videoworld.idm.reader import UNREADABLE, move_from_grids
+
+LEVELS = [8, 8, 8, 5, 5, 5]
+
+
+def n_params(module: torch.nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())
+
+
+def test_trunk_has_the_standard_resnet18_parameter_count():
+    # torchvision resnet18: 11,689,512 parameters, minus the 512x1000 + 1000 classifier.
+    assert n_params(ResNet18Trunk(3)) == 11_176_512
+    # stacking the current frame adds only the stem's extra input channels (3 x 64 x 7 x 7)
+    assert n_params(ResNet18Trunk(6)) == 11_176_512 + 3 * 64 * 7 * 7
+
+
+def test_model_rows_and_pooling():
+    model = InverseDynamicsModel(in_channels=3, code_dim=6, out_dim=7, hidden=32).eval()
+    frames, codes = torch.randn(2, 3, 32, 32), torch.randn(2, 5, 6)
+    out = model(frames, codes)
+    assert out.shape == (2, 7)
+    # the output is the mean over the H+1 rows of the head MLP (supplement A)
+    rows = torch.cat([model.trunk(frames)[:, None], model.code_mlp(codes)], 1)
+    torch.testing.assert_close(out, model.head(rows).mean(1))
+
+
+@pytest.mark.parametrize("H", [1, 2, 5])
+def test_go_predict_move_shapes(H):
+    idm = IDMModule(domain="go", input_size=32, hidden=32).eval()
+    nxt = torch.randint(0, 256, (3, 3, 40, 40), dtype=torch.uint8)
+    cur = torch.randint(0, 256, (3, 3, 40, 40), dtype=torch.uint8)
+    ids = torch.randint(0, 64000, (3, H))
+    logits = idm.predict_move(nxt, ids, cur)
+    assert logits.shape == (3, 82)
+    # float frames in [0, 1] are the same input as uint8
+    torch.testing.assert_close(idm.predict_move(nxt / 255.0, ids, cur / 255.0), logits)
+    with pytest.raises(ValueError, match="current_frame"):
+        idm.predict_move(nxt, ids)
+    with pytest.raises(ValueError, match="outside the codebook"):
+        idm.predict_move(nxt, ids + 64000, cur)
+
+
+def test_robot_predict_action_shapes():
+    idm = IDMModule(domain="robot", stack_current=False, hidden=32).eval()
+    act = idm.predict_action(torch.rand(4, 3, 32, 32), torch.randint(0, 64000, (4, 9)))
+    assert act.shape == (4, 7)
+    assert set(act[:, 6].tolist()) <= {-1.0, 1.0}
+    with pytest.raises(ValueError, match="robot"):
+        idm.predict_move(torch.rand(4, 3, 32, 32), torch.randint(0, 64000, (4, 9)))
+    assert n_params(idm.model.trunk) == 11_176_512
+
+
+def test_code_table_matches_vector_quantize_pytorch_fsq():
+    from vector_quantize_pytorch import FSQ
+
+    table = fsq_code_table(LEVELS)
+    assert table.shape == (64000, 6)
+    ids = torch.arange(0, 64000, 37)
+    torch.testing.assert_close(FSQ(LEVELS).indices_to_codes(ids), table[ids])
+
+
+def test_missing_ldm_checkpoint_says_what_to_run(tmp_path):
+    with pytest.raises(FileNotFoundError, match="make ldm"):
+        IDMModule(ldm_ckpt=tmp_path / "nope.ckpt")
+
+
+def test_reader_move_from_grids():
+    before = np.zeros((9, 9), np.int8)
+    before[4, 4] = 1
+    after = before.copy()
+    after[2, 3] = 2
+    assert move_from_grids(before, after) == 2 * 9 + 3
+    assert move_from_grids(before, before) == 81  # pass
+    # a capture removes stones: only the added point counts
+    cap = after.copy()
+    cap[4, 4] = 0
+    assert move_from_grids(before, cap) == 2 * 9 + 3
+    two = after.copy()
+    two[0, 0] = 1
+    assert move_from_grids(before, two) == UNREADABLE
+
+
+def test_labels_from_meta():
+    assert move_label({"move": 17}) == 17
+    assert move_label({"move": None}) == 81
+    assert move_label({"move": [2, 3]}) == 21
+    assert move_label({"move": "pass"}) == 81
+    assert move_label({"moves": [["b", [0, 1]], ["w", None]]}) == 1
+    assert move_label({"move": "A1"}) == 0
+    with pytest.raises(KeyError, match="move"):
+        move_label({"ply": 3})
+    acts = action_label({"actions": [[0.1, 0, 0, 0, 0, 0, -1.0], [0] * 7]})
+    assert acts.shape == (7,) and acts[6] == -1.0

@@ -1,0 +1,64 @@
+"""Configuration groups of the AR stage (the model's sizes live in :mod:`videoworld.ar.model`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+DOMAINS = ("go", "robot")
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    """What the sequences hold: sizes of the upstream vocabularies and of one step."""
+
+    domain: str = "go"
+    """``go`` (one move per sequence) or ``robot`` (K steps with an instruction)"""
+    frame_vocab: int = 64000
+    """frame token ids: the tokenizer's ``codebook_size``"""
+    code_vocab: int = 64000
+    """latent code ids: the LDM's ``num_codes``"""
+    H: int = 5
+    """latent codes per step: the LDM's H"""
+    grid: tuple[int, int] = (4, 4)
+    """tokens of one image, (h, w): the tokenizer's ``grid``"""
+    cameras: int = 1
+    """images per step (robot: static + gripper = 2)"""
+    steps: int = 10
+    """robot: K, the steps of history in a sequence"""
+    words: tuple[str, ...] = ()
+    """robot: the instruction word vocabulary (built from the training instructions)"""
+    max_words: int = 16
+    """robot: instruction length in words (longer ones are cut)"""
+
+    @property
+    def tokens_per_frame(self) -> int:
+        return self.cameras * self.grid[0] * self.grid[1]
+
+
+@dataclass(frozen=True)
+class OptimConfig:
+    """AdamW with linear warm-up then linear decay (Table A.1's "WarmupDecayLR")."""
+
+    lr: float = 3e-5
+    """peak learning rate (Table A.1: 3e-5)"""
+    betas: tuple[float, float] = (0.9, 0.98)
+    """AdamW betas (Table A.1)"""
+    weight_decay: float = 0.0
+    """AdamW weight decay on matrices (Table A.1: 0)"""
+    warmup_steps: int = 30000
+    """linear warm-up steps (Table A.1: 3e4)"""
+    decay_steps: int = 0
+    """step at which the decay ends; 0 = the trainer's max_steps"""
+    min_lr_ratio: float = 0.0
+    """learning rate at the end of the decay, as a share of lr"""
+
+
+def as_dataclass(cls, value):
+    """Accept a dataclass instance or its fields as a dict (how checkpoints store them)."""
+    if isinstance(value, cls):
+        return value
+    fields = dict(value)
+    for key in ("grid", "betas", "words"):
+        if key in fields and isinstance(fields[key], list):
+            fields[key] = tuple(fields[key])
+    return cls(**fields)

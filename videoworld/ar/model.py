@@ -1,0 +1,219 @@
+"""The auto-regressive transformer of VideoWorld (paper Sec. 3.3): a Llama-style decoder.
+
+Pre-norm blocks of RMSNorm -> causal self-attention with rotary position embedding (RoPE,
+``F.scaled_dot_product_attention``) -> RMSNorm -> SwiGLU MLP, a final RMSNorm and an output head
+(optionally tied to the token embedding). The model returns hidden states; :meth:`Transformer.logits`
+projects them onto one id range ``[lo, hi)`` of the joint vocabulary (see
+:mod:`videoworld.ar.vocab`), which is how training restricts the softmax to a target's kind and
+how generation decodes under constraints. A :class:`KVCache` makes generation O(T) per token.
+
+No Lightning here: :mod:`videoworld.ar.module` adds the losses, optimiser and logging.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from einops import rearrange
+from torch import nn
+
+
+@dataclass(frozen=True)
+class TransformerConfig:
+    """Size of the decoder (configs: smoke tiny, CPU default, paper 50M/150M/300M)."""
+
+    d_model: int = 256
+    """width of the residual stream"""
+    n_layers: int = 4
+    """number of transformer blocks"""
+    n_heads: int = 4
+    """attention heads (d_model must divide by it)"""
+    ffn_hidden: int = 0
+    """SwiGLU hidden width; 0 = 8/3 * d_model rounded up to a multiple of 64 (Llama)"""
+    rope_base: float = 10000.0
+    """RoPE frequency base"""
+    norm_eps: float = 1e-5
+    """RMSNorm epsilon"""
+    tie_embeddings: bool = True
+    """share the token embedding and the output head"""
+    max_seq_len: int = 1024
+    """longest sequence (RoPE table and KV-cache size)"""
+    dropout: float = 0.0
+    """dropout on attention and MLP outputs (training only)"""
+
+    @property
+    def hidden(self) -> int:
+        if self.ffn_hidden:
+            return self.ffn_hidden
+        return 64 * math.ceil(8 * self.d_model / 3 / 64)
+
+
+class RMSNorm(nn.Module):
+    def __init__(self, dim: int, eps: float) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.ones(dim))
+        self.eps = eps
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return F.rms_norm(x, (x.shape[-1],), self.weight.to(x.dtype), self.eps)
+
+
+def rope_tables(head_dim: int, max_len: int, base: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """cos, sin [max_len, head_dim/2] of the rotary embedding (rotate-half convention)."""
+    inv = 1.0 / base ** (torch.arange(0, head_dim, 2, dtype=torch.float64) / head_dim)
+    angles = torch.outer(torch.arange(max_len, dtype=torch.float64), inv)
+    return angles.cos().float(), angles.sin().float()
+
+
+def apply_rope(x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
+    """Rotate ``x`` [B, heads, T, head_dim] by the angles of its positions (cos/sin [T, hd/2])."""
+    x1, x2 = x.chunk(2, dim=-1)
+    cos, sin = cos.to(x.dtype), sin.to(x.dtype)
+    return torch.cat((x1 * cos - x2 * sin, x2 * cos + x1 * sin), dim=-1)
+
+
+class KVCache:
+    """Keys and values of the positions seen so far, per layer, preallocated to ``max_len``."""
+
+    def __init__(self, n_layers: int) -> None:
+        self.k: list[torch.Tensor | None] = [None] * n_layers
+        self.v: list[torch.Tensor | None] = [None] * n_layers
+        self.pos = 0  # positions already stored (advanced by Transformer.forward)
+
+    def update(self, layer: int, k: torch.Tensor, v: torch.Tensor, max_len: int):
+        """Store k, v [B, heads, T, hd] at ``pos`` and return all keys/values up to pos + T."""
+        if self.k[layer] is None:
+            shape = (*k.shape[:2], max_len, k.shape[-1])
+            self.k[layer] = k.new_empty(shape)
+            self.v[layer] = v.new_empty(shape)
+        end = self.pos + k.shape[2]
+        if end > max_len:
+            raise ValueError(f"KV cache holds {max_len} positions, asked for {end}: raise max_seq_len")
+        self.k[layer][:, :, self.pos : end] = k
+        self.v[layer][:, :, self.pos : end] = v
+        return self.k[layer][:, :, :end], self.v[layer][:, :, :end]
+
+
+class Attention(nn.Module):
+    def __init__(self, cfg: TransformerConfig) -> None:
+        super().__init__()
+        if cfg.d_model % cfg.n_heads:
+            raise ValueError(f"d_model {cfg.d_model} does not divide into n_heads {cfg.n_heads}")
+        self.heads = cfg.n_heads
+        self.qkv = nn.Linear(cfg.d_model, 3 * cfg.d_model, bias=False)
+        self.out = nn.Linear(cfg.d_model, cfg.d_model, bias=False)
+        self.dropout = cfg.dropout
+
+    def forward(self, x, cos, sin, cache: KVCache | None, layer: int, max_len: int):
+        q, k, v = rearrange(self.qkv(x), "b t (three h d) -> three b h t d", three=3, h=self.heads)
+        q, k = apply_rope(q, cos, sin), apply_rope(k, cos, sin)
+        t, pos = x.shape[1], cache.pos if cache is not None else 0
+        if cache is not None:
+            k, v = cache.update(layer, k, v, max_len)
+        p = self.dropout if self.training else 0.0
+        if pos == 0:
+            y = F.scaled_dot_product_attention(q, k, v, is_causal=True, dropout_p=p)
+        elif t == 1:
+            y = F.scaled_dot_product_attention(q, k, v, dropout_p=p)
+        else:  # a block of new positions after a cached prefix
+            rows = torch.arange(pos, pos + t, device=x.device)[:, None]
+            mask = torch.arange(pos + t, device=x.device)[None, :] <= rows
+            y = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=p)
+        return F.dropout(self.out(rearrange(y, "b h t d -> b t (h d)")), p, self.training)
+
+
+class SwiGLU(nn.Module):
+    def __init__(self, cfg: TransformerConfig) -> None:
+        super().__init__()
+        self.gate_up = nn.Linear(cfg.d_model, 2 * cfg.hidden, bias=False)
+        self.down = nn.Linear(cfg.hidden, cfg.d_model, bias=False)
+        self.dropout = cfg.dropout
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        gate, up = self.gate_up(x).chunk(2, dim=-1)
+        return F.dropout(self.down(F.silu(gate) * up), self.dropout, self.training)
+
+
+class Block(nn.Module):
+    def __init__(self, cfg: TransformerConfig) -> None:
+        super().__init__()
+        self.norm1 = RMSNorm(cfg.d_model, cfg.norm_eps)
+        self.attn = Attention(cfg)
+        self.norm2 = RMSNorm(cfg.d_model, cfg.norm_eps)
+        self.mlp = SwiGLU(cfg)
+
+    def forward(self, x, cos, sin, cache, layer, max_len):
+        x = x + self.attn(self.norm1(x), cos, sin, cache, layer, max_len)
+        return x + self.mlp(self.norm2(x))
+
+
+class Transformer(nn.Module):
+    """Llama-style decoder over the joint vocabulary of frame tokens, latent codes and specials
+    (paper Sec. 3.3). ``forward(ids)`` -> final hidden states; :meth:`logits` projects them onto an
+    id range. The robot layout's ``<instr>`` positions (``instr_token``) take the mean of the learned
+    word embeddings of the instruction instead of a token embedding.
+
+    Args:
+        cfg: sizes.
+        vocab_size: ids of the joint vocabulary.
+        num_words: instruction word vocabulary (0: no instructions, Go).
+        instr_token: the id whose embedding the instruction replaces (-1: none).
+    """
+
+    def __init__(self, cfg: TransformerConfig, vocab_size: int, num_words: int = 0, instr_token: int = -1) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.embed = nn.Embedding(vocab_size, cfg.d_model)
+        self.instr = nn.EmbeddingBag(num_words, cfg.d_model, mode="mean", padding_idx=0) if num_words else None
+        self.instr_token = instr_token
+        self.blocks = nn.ModuleList(Block(cfg) for _ in range(cfg.n_layers))
+        self.norm = RMSNorm(cfg.d_model, cfg.norm_eps)
+        self.head = None if cfg.tie_embeddings else nn.Linear(cfg.d_model, vocab_size, bias=False)
+        cos, sin = rope_tables(cfg.d_model // cfg.n_heads, cfg.max_seq_len, cfg.rope_base)
+        self.register_buffer("cos", cos, persistent=False)
+        self.register_buffer("sin", sin, persistent=False)
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        std = 0.02
+        for name, p in self.named_parameters():
+            if p.dim() < 2:
+                continue
+            scale = 1 / math.sqrt(2 * self.cfg.n_layers) if name.endswith(("out.weight", "down.weight")) else 1.0
+            nn.init.normal_(p, 0.0, std * scale)
+
+    @property
+    def head_weight(self) -> torch.Tensor:
+        return self.embed.weight if self.head is None else self.head.weight
+
+    def forward(self, ids: torch.Tensor, cache: KVCache | None = None, words: torch.Tensor | None = None) -> torch.Tensor:
+        """``ids`` [B, T] (the next T positions after ``cache.pos`` when a cache is given);
+        ``words`` [B, n_words] instruction word ids (robot) -> hidden states [B, T, d_model]."""
+        pos = cache.pos if cache is not None else 0
+        t = ids.shape[1]
+        if pos + t > self.cfg.max_seq_len:
+            raise ValueError(f"sequence of {pos + t} positions exceeds max_seq_len {self.cfg.max_seq_len}")
+        x = self.embed(ids)
+        if self.instr is not None and words is not None:
+            where = (ids == self.instr_token).unsqueeze(-1)
+            x = torch.where(where, self.instr(words).unsqueeze(1).to(x.dtype), x)
+        cos, sin = self.cos[pos : pos + t], self.sin[pos : pos + t]
+        for i, block in enumerate(self.blocks):
+            x = block(x, cos, sin, cache, i, self.cfg.max_seq_len)
+        if cache is not None:
+            cache.pos += t
+        return self.norm(x)
+
+    def logits(self, hidden: torch.Tensor, lo: int = 0, hi: int | None = None) -> torch.Tensor:
+        """Logits of ids ``[lo, hi)`` only (the whole vocabulary by default)."""
+        return F.linear(hidden, self.head_weight[lo:hi])
+
+    def new_cache(self) -> KVCache:
+        return KVCache(self.cfg.n_layers)
+
+    def num_params(self, embeddings: bool = False) -> int:
+        n = sum(p.numel() for p in self.parameters())
+        return n if embeddings else n - self.embed.weight.numel() - (self.head.weight.numel() if self.head else 0)

@@ -1,0 +1,294 @@
+"""LightningModule of the IDM (supplement A): losses, AdamW, metrics JSON, public predict API.
+
+Losses: cross-entropy over ``board_size**2 + 1`` moves for Go; for the robot, MSE on the six
+continuous values (xyz and Euler angles, CALVIN's scaled relative convention) and, by default,
+binary cross-entropy on the gripper logit (``gripper_loss: bce``; the target is ``action[6] > 0``).
+The gripper is a binary open/close signal, so a classification loss gives a calibrated
+probability and an accuracy directly, where MSE regresses towards the mean near every switch;
+``gripper_loss: mse`` is the paper's all-MSE variant.
+
+The codes come in as LDM code ids and are turned into FSQ code vectors through a lookup table of
+the whole implicit codebook (``[prod(levels), len(levels)]``, a persistent buffer), built from the
+LDM's own ``ids_to_codes`` when ``ldm_ckpt`` is given, else from ``fsq_levels``; the checkpoint of
+the IDM therefore needs no LDM at inference.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+import lightning as L
+import torch
+import torch.nn.functional as F
+from einops import rearrange
+from torchmetrics import Metric
+
+from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
+
+GRIPPER = 6  # index of the gripper in the 7-D action
+CONTINUOUS_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
+METRICS_FILE = "idm_metrics.json"
+
+
+class _Sums(Metric):
+    """Running sums of a [D] vector and a sample count, reduced over DDP ranks."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.add_state("total", torch.zeros(dim, dtype=torch.float64), dist_reduce_fx="sum")
+        self.add_state("n", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+
+    def update(self, values: torch.Tensor) -> None:  # values [B, D]
+        self.total += values.detach().double().sum(0)
+        self.n += values.shape[0]
+
+    def compute(self) -> torch.Tensor:
+        return self.total / self.n.clamp(min=1)
+
+
+def _ldm_code_table(path: Path) -> tuple[torch.Tensor, list[int]]:
+    """The LDM's own id -> code-vector map over its whole codebook, and its FSQ levels."""
+    import importlib
+    import inspect
+
+    from vector_quantize_pytorch import FSQ
+
+    ldm_mod = importlib.import_module("videoworld.ldm.module")
+    classes = [c for _, c in inspect.getmembers(ldm_mod, inspect.isclass)
+               if issubclass(c, L.LightningModule) and hasattr(c, "ids_to_codes")
+               and c.__module__ == ldm_mod.__name__]
+    if len(classes) != 1:
+        raise RuntimeError(f"expected one LightningModule with ids_to_codes in {ldm_mod.__name__}, "
+                           f"found {[c.__name__ for c in classes]}")
+    ldm = classes[0].load_from_checkpoint(path, map_location="cpu").eval()
+    fsq = [m for m in ldm.modules() if isinstance(m, FSQ)]
+    if len(fsq) != 1:
+        raise RuntimeError(f"LDM {path}: expected one FSQ quantiser, found {len(fsq)}")
+    levels = [int(v) for v in fsq[0]._levels.tolist()]
+    ids = rearrange(torch.arange(fsq[0].codebook_size), "k -> k 1")
+    with torch.no_grad():
+        table = torch.cat([ldm.ids_to_codes(chunk)[:, 0].float() for chunk in ids.split(8192)])
+    return table, levels
+
+
+class IDMModule(L.LightningModule):
+    """Inverse Dynamics Model (supplement A): next frame (+ current frame) and H LDM codes -> action.
+
+    Go: ``predict_move`` gives logits over ``board_size**2 + 1`` moves. Robot: ``predict_action``
+    gives the 7-D relative action (gripper as +-1). Trained on a small labelled subset
+    (:class:`videoworld.idm.data.IDMData`); validation writes ``idm_metrics.json`` in the run folder.
+    """
+
+    def __init__(self, domain: Literal["go", "robot"] = "go", ldm_ckpt: Path | None = None,
+                 fsq_levels: list[int] = [8, 8, 8, 5, 5, 5],  # noqa: B006 (jsonargparse default)
+                 board_size: int = 9, stack_current: bool = True, input_size: int | None = None,
+                 width: int = 512, hidden: int = 512, lr: float = 1e-4,
+                 weight_decay: float = 0.01, gripper_loss: Literal["bce", "mse"] = "bce",
+                 reader_baseline: bool = True) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        self.out_dim = board_size * board_size + 1 if domain == "go" else GRIPPER + 1
+        if ldm_ckpt is not None:
+            if not Path(ldm_ckpt).is_file():
+                raise FileNotFoundError(f"LDM checkpoint {ldm_ckpt} not found: run 'make ldm' first "
+                                        f"(or set model.init_args.ldm_ckpt null to use fsq_levels)")
+            table, levels = _ldm_code_table(Path(ldm_ckpt))
+            self.hparams["fsq_levels"] = levels  # the LDM's levels win (saved for load_idm)
+        else:
+            table = fsq_code_table(fsq_levels)
+        self.register_buffer("code_table", table)
+        self.model = InverseDynamicsModel(
+            in_channels=6 if stack_current else 3, code_dim=table.shape[1],
+            out_dim=self.out_dim, width=width, hidden=hidden)
+        if domain == "go":
+            self.acc, self.reader_acc = _Sums(1), _Sums(1)
+        else:
+            self.sq_err, self.grip_acc = _Sums(GRIPPER + 1), _Sums(1)
+        self.val_loss = _Sums(1)
+        self._reader_note: str | None = None
+        self._train_loss: list[float] = []  # first and latest train loss of this run
+
+    # -- inputs --------------------------------------------------------------------------------
+    def _pixels(self, frames: torch.Tensor) -> torch.Tensor:
+        """uint8 [0, 255] or float [0, 1] frames [B, 3, S, S] -> float in [-1, 1], resized."""
+        x = frames.float() / 255.0 if frames.dtype == torch.uint8 else frames.float()
+        size = self.hparams.input_size
+        if size is not None and x.shape[-1] != size:
+            x = F.interpolate(x, size=(size, size), mode="bilinear", antialias=True,
+                              align_corners=False)
+        return x * 2.0 - 1.0
+
+    def codes_of(self, ids: torch.Tensor) -> torch.Tensor:
+        """LDM code ids [B, H] -> FSQ code vectors [B, H, len(levels)]."""
+        ids = ids.long()
+        if ids.numel() and (ids.min() < 0 or ids.max() >= self.code_table.shape[0]):
+            raise ValueError(f"code ids span {int(ids.min())}..{int(ids.max())}, outside the "
+                             f"codebook 0..{self.code_table.shape[0] - 1} of levels "
+                             f"{self.hparams.fsq_levels}")
+        return self.code_table[ids]
+
+    def forward(self, next_frame: torch.Tensor, codes: torch.Tensor,
+                current_frame: torch.Tensor | None = None) -> torch.Tensor:
+        """Raw outputs [B, out_dim] (Go logits; robot: 6 values and the gripper logit)."""
+        x = self._pixels(next_frame)
+        if self.hparams.stack_current:
+            if current_frame is None:
+                raise ValueError("this IDM stacks the current frame (stack_current: true): pass "
+                                 "current_frame [B, 3, S, S]")
+            x = torch.cat([self._pixels(current_frame), x], dim=1)
+        return self.model(x, self.codes_of(codes))
+
+    # -- public API ----------------------------------------------------------------------------
+    @torch.no_grad()
+    def predict_move(self, next_frame: torch.Tensor, codes: torch.Tensor,
+                     current_frame: torch.Tensor | None = None) -> torch.Tensor:
+        """Go: next frame [B, 3, S, S] (uint8, or float in [0, 1]), code ids [B, H] and, when
+        stacked, the current frame -> move logits [B, board_size**2 + 1] (last class: pass)."""
+        if self.hparams.domain != "go":
+            raise ValueError("predict_move is for the Go IDM; this one is domain='robot'")
+        return self(next_frame, codes, current_frame)
+
+    @torch.no_grad()
+    def predict_action(self, next_frame: torch.Tensor, codes: torch.Tensor,
+                       current_frame: torch.Tensor | None = None) -> torch.Tensor:
+        """Robot: -> the 7-D relative action [B, 7] (gripper +1 open / -1 close)."""
+        if self.hparams.domain != "robot":
+            raise ValueError("predict_action is for the robot IDM; this one is domain='go'")
+        out = self(next_frame, codes, current_frame).clone()
+        out[:, GRIPPER] = torch.where(out[:, GRIPPER] > 0, 1.0, -1.0)
+        return out
+
+    @torch.no_grad()
+    def score(self, next_frame: torch.Tensor, codes: torch.Tensor, target: torch.Tensor,
+              current_frame: torch.Tensor | None = None) -> dict[str, float]:
+        """Metrics of one batch of inputs from anywhere (e.g. AR-generated frame and codes):
+        Go ``move_accuracy``; robot ``mse_<dim>`` and ``gripper_accuracy``."""
+        if self.hparams.domain == "go":
+            pred = self.predict_move(next_frame, codes, current_frame).argmax(-1)
+            return {"move_accuracy": (pred == target.to(pred.device)).float().mean().item()}
+        pred = self.predict_action(next_frame, codes, current_frame)
+        err = (pred[:, :GRIPPER] - target[:, :GRIPPER].to(pred)) ** 2
+        out = {f"mse_{n}": v.item() for n, v in zip(CONTINUOUS_NAMES, err.mean(0))}
+        grip = (pred[:, GRIPPER] > 0) == (target[:, GRIPPER].to(pred) > 0)
+        out["gripper_accuracy"] = grip.float().mean().item()
+        return out
+
+    # -- training ------------------------------------------------------------------------------
+    def _loss(self, out: torch.Tensor, batch: dict[str, Any]) -> torch.Tensor:
+        if self.hparams.domain == "go":
+            return F.cross_entropy(out, batch["move"])
+        act = batch["action"].float()
+        if self.hparams.gripper_loss == "mse":
+            return F.mse_loss(out, act)
+        cont = F.mse_loss(out[:, :GRIPPER], act[:, :GRIPPER])
+        grip = F.binary_cross_entropy_with_logits(out[:, GRIPPER], (act[:, GRIPPER] > 0).float())
+        return cont + grip
+
+    def _outputs(self, batch: dict[str, Any]) -> torch.Tensor:
+        frames = batch["frames"]  # uint8 [B, 2, 3, S, S]: x_t, x_{t+1}
+        return self(frames[:, 1], batch["codes"], frames[:, 0])
+
+    def training_step(self, batch: dict[str, Any], batch_idx: int) -> torch.Tensor:
+        loss = self._loss(self._outputs(batch), batch)
+        self.log("train/loss", loss, prog_bar=True, batch_size=batch["frames"].shape[0])
+        value = loss.item()
+        self._train_loss = [self._train_loss[0] if self._train_loss else value, value]
+        return loss
+
+    def validation_step(self, batch: dict[str, Any], batch_idx: int) -> None:
+        out = self._outputs(batch)
+        loss = self._loss(out, batch)
+        self.val_loss.update(loss.detach().reshape(1, 1).expand(out.shape[0], 1))
+        self.log("val/loss", loss, prog_bar=True, batch_size=out.shape[0])
+        if self.hparams.domain == "go":
+            hit = out.argmax(-1) == batch["move"]
+            self.acc.update(hit.float()[:, None])
+            read = self._reader(batch["frames"])
+            if read is not None:
+                self.reader_acc.update((read.to(out.device) == batch["move"]).float()[:, None])
+        else:
+            act = batch["action"].float()
+            pred = out.detach().clone()
+            if self.hparams.gripper_loss == "bce":
+                pred[:, GRIPPER] = torch.where(pred[:, GRIPPER] > 0, 1.0, -1.0)
+            self.sq_err.update((pred - act) ** 2)
+            self.grip_acc.update(((out[:, GRIPPER] > 0) == (act[:, GRIPPER] > 0)).float()[:, None])
+
+    def _reader(self, frames: torch.Tensor) -> torch.Tensor | None:
+        """The release's pixel reader on the true x_t, x_{t+1} (the baseline), or None with the
+        reason kept in ``self._reader_note`` when it cannot run (e.g. frames too small)."""
+        if not self.hparams.reader_baseline or self._reader_note is not None:
+            return None
+        try:
+            from videoworld.idm.reader import reader_moves
+
+            return reader_moves(frames[:, 0], frames[:, 1], self.hparams.board_size)
+        except (ImportError, ValueError) as err:
+            self._reader_note = f"reader baseline not run: {err}"
+            return None
+
+    def on_validation_epoch_end(self) -> None:
+        val: dict[str, Any] = {"loss": self.val_loss.compute().item(),
+                               "samples": int(self.val_loss.n.item())}
+        if self.hparams.domain == "go":
+            val["move_accuracy_true_next_frame"] = self.acc.compute().item()
+            val["reader_accuracy"] = (self.reader_acc.compute().item()
+                                      if self.reader_acc.n.item() else None)
+            self.log("val/move_acc", val["move_accuracy_true_next_frame"])
+            if self._reader_note is not None:
+                val["reader_note"] = self._reader_note
+            if val["reader_accuracy"] is not None:
+                self.log("val/reader_acc", val["reader_accuracy"])
+            metrics = (self.acc, self.reader_acc)
+        else:
+            mse = self.sq_err.compute()
+            names = (*CONTINUOUS_NAMES, "gripper")
+            val["mse_per_dim"] = {n: v.item() for n, v in zip(names, mse)}
+            val["mse_continuous_mean"] = mse[:GRIPPER].mean().item()
+            val["gripper_accuracy"] = self.grip_acc.compute().item()
+            for n, v in val["mse_per_dim"].items():
+                self.log(f"val/mse_{n}", v)
+            self.log("val/gripper_acc", val["gripper_accuracy"])
+            metrics = (self.sq_err, self.grip_acc)
+        for m in (*metrics, self.val_loss):
+            m.reset()
+        if not self.trainer.sanity_checking:
+            self._write_metrics(val)
+
+    def _labelled_summary(self) -> dict[str, Any] | None:
+        dm = getattr(self.trainer, "datamodule", None)
+        return dm.labelled_subset()["summary"] if hasattr(dm, "labelled_subset") else None
+
+    def on_fit_start(self) -> None:
+        summary = self._labelled_summary()
+        if summary is not None and self.logger is not None:
+            self.logger.log_hyperparams({f"data/{k}": v for k, v in summary.items()})
+
+    def _write_metrics(self, val: dict[str, Any]) -> None:
+        if not self.trainer.is_global_zero or self.trainer.log_dir is None:
+            return
+        record = {
+            "domain": self.hparams.domain,
+            "global_step": int(self.global_step),
+            "epoch": int(self.current_epoch),
+            "labelled": self._labelled_summary(),
+            "val": val,
+            "train_loss_first": self._train_loss[0] if self._train_loss else None,
+            "train_loss_last": self._train_loss[-1] if self._train_loss else None,
+        }
+        path = Path(self.trainer.log_dir) / METRICS_FILE
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(record, indent=1))
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return torch.optim.AdamW(self.parameters(), lr=self.hparams.lr,
+                                 weight_decay=self.hparams.weight_decay)
+
+
+def load_idm(path: Path | str, map_location: str = "cpu") -> IDMModule:
+    """Load a trained IDM for inference (its code table is in the checkpoint: no LDM needed)."""
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"IDM checkpoint {path} not found: run 'make idm' first")
+    return IDMModule.load_from_checkpoint(path, map_location=map_location, ldm_ckpt=None).eval()

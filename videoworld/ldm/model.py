@@ -1,0 +1,239 @@
+"""The Latent Dynamics Model (LDM) of VideoWorld, supplement Alg. 1 (Ren et al., CVPR 2025).
+
+A clip of 1+H frames goes through
+
+1. an encoder of time-causal 3D convolutions with down-scale layers -> features
+   ``f [B, 1+H, h', w', C]`` (Alg. 1 lines 1-6): the features of frame k depend on frames 0..k only;
+2. H learnable queries; query h (1-based, the change to frame h) cross-attends only to the
+   features of frames 0..h, with an image position embedding on the keys, then an MLP
+   -> ``z [B, H, C]`` (Alg. 1 lines 7-16, ``ldm_qformer``). The OCR'd pseudo code slices
+   ``f[:(1+h)]`` with a 0-based h, which would give the first query frame 0 alone and no change to
+   see; we read it as "step h sees frames 0..h" with h = 1..H, the paper's causal statement;
+3. FSQ (``vector_quantize_pytorch.FSQ(levels, dim=C)``: C -> len(levels) dims, rounded, -> C),
+   the bottleneck that stops the codes from copying the future frames (Alg. 1 line 28);
+4. a decoder: the first frame's features and the H codes broadcast over h' x w'
+   (repeat_interleave), concatenated on time, time-causal 3D convolutions with up-scale layers
+   -> a reconstruction of all 1+H frames (Alg. 1 lines 17-25).
+
+Time-causal means each convolution pads ``kt - 1`` frames of zeros in front of the clip only, and
+normalisation is per frame (GroupNorm over channels and space of one frame), so no value of frame
+k can depend on a later frame. Tensors are channel-first ``[B, C, T, H, W]`` inside the
+convolutions; pixels are float in [-1, 1].
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from einops import rearrange, repeat
+from torch import Tensor, nn
+from vector_quantize_pytorch import FSQ
+
+
+class CausalConv3d(nn.Module):
+    """A 3D convolution padded in time with ``dilation * (kt - 1)`` zero frames in front only."""
+
+    def __init__(self, c_in: int, c_out: int, kernel: tuple[int, int, int], stride: tuple[int, int, int] = (1, 1, 1),
+                 dilation: int = 1) -> None:
+        super().__init__()
+        kt, kh, kw = kernel
+        self.time_pad = dilation * (kt - 1)
+        self.conv = nn.Conv3d(c_in, c_out, kernel, stride=stride, dilation=(dilation, 1, 1),
+                              padding=(0, (kh - 1) // 2, (kw - 1) // 2))
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.conv(F.pad(x, (0, 0, 0, 0, self.time_pad, 0)))
+
+
+class FrameNorm(nn.Module):
+    """GroupNorm applied to each frame on its own (statistics never mix time steps)."""
+
+    def __init__(self, channels: int, groups: int = 8) -> None:
+        super().__init__()
+        self.norm = nn.GroupNorm(math.gcd(groups, channels), channels)
+
+    def forward(self, x: Tensor) -> Tensor:
+        t = x.shape[2]
+        y = self.norm(rearrange(x, "b c t h w -> (b t) c h w"))
+        return rearrange(y, "(b t) c h w -> b c t h w", t=t)
+
+
+class ResBlock(nn.Module):
+    """Two causal 3D convolutions with per-frame norm and SiLU, plus the identity."""
+
+    def __init__(self, channels: int, kt: int, dilation: int = 1) -> None:
+        super().__init__()
+        self.body = nn.Sequential(
+            FrameNorm(channels), nn.SiLU(), CausalConv3d(channels, channels, (kt, 3, 3), dilation=dilation),
+            FrameNorm(channels), nn.SiLU(), CausalConv3d(channels, channels, (kt, 3, 3), dilation=dilation),
+        )
+
+    def forward(self, x: Tensor) -> Tensor:
+        return x + self.body(x)
+
+
+class Encoder(nn.Module):
+    """Causal 3D CNN with down-scale layers (Alg. 1 ``encoder``): frames [B, 3, T, S, S] ->
+    features [B, C, T, S / (patch * 2^(L-1)), ...]. The first down-scale is a patch embedding
+    (kernel = stride = ``patch`` in space, one frame in time); each further entry of ``channels``
+    adds a causal 3D convolution of stride 2 in space; every scale has ``res_blocks`` causal
+    residual blocks."""
+
+    def __init__(self, channels: list[int], patch: int, kt: int, res_blocks: int) -> None:
+        super().__init__()
+        layers: list[nn.Module] = [CausalConv3d(3, channels[0], (1, patch, patch), stride=(1, patch, patch))]
+        layers += [ResBlock(channels[0], kt) for _ in range(res_blocks)]
+        for c_in, c_out in zip(channels[:-1], channels[1:]):
+            layers += [FrameNorm(c_in), nn.SiLU(), CausalConv3d(c_in, c_out, (kt, 4, 4), stride=(1, 2, 2))]
+            layers += [ResBlock(c_out, kt) for _ in range(res_blocks)]
+        layers += [FrameNorm(channels[-1])]
+        self.layers = nn.Sequential(*layers)
+
+    def forward(self, video: Tensor) -> Tensor:
+        return self.layers(video)
+
+
+class QueryFormer(nn.Module):
+    """H learnable queries; query h cross-attends to the features of frames 0..h only, keys carrying
+    a learned image position embedding (row x column, plus the frame index), then an MLP
+    (Alg. 1 ``ldm_qformer``). features [B, C, 1+H, h', w'] -> z [B, H, C]."""
+
+    def __init__(self, H: int, dim: int, grid: int, heads: int, mlp_ratio: int = 2) -> None:
+        super().__init__()
+        self.H, self.heads = H, heads
+        self.queries = nn.Parameter(torch.randn(H, dim) * 0.02)
+        self.image_pe = nn.Parameter(torch.randn(grid * grid, dim) * 0.02)
+        self.frame_pe = nn.Parameter(torch.randn(1 + H, dim) * 0.02)
+        self.norm_q, self.norm_kv = nn.LayerNorm(dim), nn.LayerNorm(dim)
+        self.to_q, self.to_k, self.to_v = (nn.Linear(dim, dim) for _ in range(3))
+        self.to_out = nn.Linear(dim, dim)
+        self.mlp = nn.Sequential(nn.LayerNorm(dim), nn.Linear(dim, mlp_ratio * dim), nn.GELU(),
+                                 nn.Linear(mlp_ratio * dim, dim))
+        # step h (1-based) may see frames 0..h: allowed[h-1, t] = t <= h
+        allowed = torch.arange(1 + H)[None, :] <= torch.arange(1, H + 1)[:, None]
+        self.register_buffer("allowed", allowed, persistent=False)
+
+    def forward(self, f: Tensor) -> Tensor:
+        b, _, t, gh, gw = f.shape
+        if t > 1 + self.H:
+            raise ValueError(f"LDM got a clip of {t} frames; it was built for at most 1+H = {1 + self.H}")
+        h = t - 1
+        tokens = self.norm_kv(rearrange(f, "b c t y x -> b t (y x) c"))
+        key = tokens + self.image_pe[None, None] + self.frame_pe[None, :t, None]
+        k = rearrange(self.to_k(key), "b t n (g d) -> b g (t n) d", g=self.heads)
+        v = rearrange(self.to_v(tokens), "b t n (g d) -> b g (t n) d", g=self.heads)
+        q = self.to_q(self.norm_q(self.queries[:h]))
+        q = repeat(q, "h (g d) -> b g h d", b=b, g=self.heads)
+        mask = repeat(self.allowed[:h, :t], "h t -> h (t n)", n=gh * gw)
+        out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
+        q_h = self.queries[None, :h] + self.to_out(rearrange(out, "b g h d -> b h (g d)"))
+        return q_h + self.mlp(q_h)
+
+
+class Decoder(nn.Module):
+    """First-frame features + broadcast codes on time -> causal 3D CNN with up-scale layers ->
+    frames [B, 3, 1+H, S, S] (Alg. 1 ``decoder``), the encoder mirrored: residual blocks at the
+    latent grid with time dilations ``mid_dilations`` (they give the last frame the temporal
+    reach back to the first frame's features), nearest x2 up-scales with causal convolutions, and
+    a last causal convolution to ``3 * patch^2`` channels rearranged into pixels (depth to
+    space)."""
+
+    def __init__(self, channels: list[int], patch: int, kt: int, res_blocks: int, mid_dilations: list[int],
+                 grid: int, position_embedding: bool) -> None:
+        super().__init__()
+        top = channels[-1]
+        self.patch = patch
+        self.pe = nn.Parameter(torch.zeros(top, 1, grid, grid)) if position_embedding else None
+        self.mid = nn.Sequential(*(ResBlock(top, kt, dilation=d) for d in mid_dilations))
+        layers: list[nn.Module] = []
+        for c_in, c_out in zip(channels[::-1][:-1], channels[::-1][1:]):
+            layers += [FrameNorm(c_in), nn.SiLU(), nn.Upsample(scale_factor=(1, 2, 2), mode="nearest"),
+                       CausalConv3d(c_in, c_out, (kt, 3, 3))]
+            layers += [ResBlock(c_out, kt) for _ in range(res_blocks)]
+        layers += [FrameNorm(channels[0]), nn.SiLU(), CausalConv3d(channels[0], 3 * patch * patch, (1, 3, 3))]
+        self.up = nn.Sequential(*layers)
+
+    def forward(self, z: Tensor, first_f: Tensor) -> Tensor:
+        gh, gw = first_f.shape[-2:]
+        z = repeat(z, "b h c -> b c h y x", y=gh, x=gw)  # repeat_interleave over h' and w'
+        x = torch.cat([first_f[:, :, None], z], dim=2)
+        if self.pe is not None:
+            x = x + self.pe
+        x = self.up(self.mid(x))
+        return rearrange(x, "b (c p q) t y x -> b c t (y p) (x q)", p=self.patch, q=self.patch)
+
+
+class LatentDynamicsModel(nn.Module):
+    """The whole LDM of supplement Alg. 1: ``forward(video)`` returns the reconstruction of all
+    1+H frames, the quantised codes ``z [B, H, C]`` and their FSQ ids ``[B, H]``.
+
+    Args:
+        H: prediction steps (codes per clip); clips have 1+H frames.
+        image_size: frame side S in pixels.
+        patch: the first down-scale (patch embedding) factor.
+        channels: encoder widths after the patch embedding and each further x2 down-scale; the
+            last is the code width C; the latent grid is S / (patch * 2^(len(channels) - 1)).
+        levels: FSQ levels (codebook size = their product).
+        kt: temporal kernel of every causal convolution.
+        res_blocks: residual blocks per scale in encoder and decoder.
+        mid_dilations: time dilations of the decoder's residual blocks at the latent grid.
+        heads: attention heads of the query former.
+        decoder_pe: add a learned position embedding to the decoder input (not in Alg. 1: the
+            broadcast codes carry no position, which the decoder then has to find from the
+            first frame's features alone).
+    """
+
+    def __init__(self, H: int = 5, image_size: int = 64, patch: int = 4, channels: tuple[int, ...] = (32, 64),
+                 levels: tuple[int, ...] = (8, 5, 5, 5), kt: int = 3, res_blocks: int = 1,
+                 mid_dilations: tuple[int, ...] = (1, 2), heads: int = 4, decoder_pe: bool = False) -> None:
+        super().__init__()
+        channels, levels = list(channels), list(levels)
+        scale = patch * 2 ** (len(channels) - 1)
+        if image_size % scale:
+            raise ValueError(f"image_size {image_size} is not divisible by patch * 2^(len(channels) - 1) = "
+                             f"{scale} (a x2 down-scale per entry of channels after the first)")
+        dim = channels[-1]
+        if dim % heads:
+            raise ValueError(f"code width channels[-1] = {dim} is not divisible by heads = {heads}")
+        self.H, self.image_size, self.grid = H, image_size, image_size // scale
+        self.encoder = Encoder(channels, patch, kt, res_blocks)
+        self.qformer = QueryFormer(H, dim, self.grid, heads)
+        self.fsq = FSQ(levels=levels, dim=dim)
+        self.decoder = Decoder(channels, patch, kt, res_blocks, list(mid_dilations), self.grid, decoder_pe)
+        reach = 1 + sum(m.time_pad for m in self.decoder.modules() if isinstance(m, CausalConv3d))
+        if reach < 1 + H:
+            raise ValueError(f"the decoder's temporal reach is {reach} frames < 1+H = {1 + H}: the last "
+                             f"frame could not see the first frame's features; add or widen mid_dilations")
+
+    @property
+    def num_codes(self) -> int:
+        return self.fsq.codebook_size
+
+    def encode(self, video: Tensor) -> tuple[Tensor, Tensor]:
+        """video [B, 1+H, 3, S, S] in [-1, 1] -> (z before FSQ [B, H, C], features [B, C, 1+H, h', w'])."""
+        f = self.encoder(rearrange(video, "b t c y x -> b c t y x"))
+        return self.qformer(f), f
+
+    def quantize(self, z: Tensor) -> tuple[Tensor, Tensor]:
+        """z [B, H, C] -> (quantised z projected back to C, ids [B, H] long)."""
+        zq, ids = self.fsq(z.float())
+        return zq, ids.long()
+
+    def decode(self, zq: Tensor, first_f: Tensor) -> Tensor:
+        """zq [B, H, C], first_f [B, C, h', w'] -> reconstruction [B, 1+H, 3, S, S]."""
+        return rearrange(self.decoder(zq.to(first_f.dtype), first_f), "b c t y x -> b t c y x")
+
+    def ids_to_codes(self, ids: Tensor) -> Tensor:
+        """ids [..., H] -> FSQ code vectors [..., H, len(levels)] (in [-1, 1], before project_out)."""
+        return self.fsq.implicit_codebook[ids.long()]
+
+    def ids_to_z(self, ids: Tensor) -> Tensor:
+        """ids [..., H] -> quantised z projected back to the code width C (the decoder's input)."""
+        return self.fsq.indices_to_codes(ids.long())
+
+    def forward(self, video: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        z, f = self.encode(video)
+        zq, ids = self.quantize(z)
+        return self.decode(zq, f[:, :, 0]), zq, ids
