@@ -18,7 +18,7 @@ import os
 import random
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from sgfmill import common, sgf
@@ -27,6 +27,7 @@ from videoworld.go.board import Board, IllegalMove
 from videoworld.go.gtp import DEFAULT_GNUGO, GTPEngine, GTPError
 
 GAME_NAME = "game_{:06d}.sgf"
+SAVE_EVERY = 10  # games between manifest updates
 _ENGINE: GTPEngine | None = None  # one engine per worker process
 
 
@@ -182,26 +183,31 @@ def generate(
         manifest["first_date"] = prev.get("first_date", prev.get("date"))
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs) or 1))
     engine_cmd = engine.replace("{level}", str(levels[0])).replace("{seed}", str(seed))
+
+    def save() -> None:  # written at the start, every few games and at the end
+        manifest["games_written"] = len(list(out.glob("game_*.sgf")))
+        tmp = out / "manifest.json.partial"
+        tmp.write_text(json.dumps(manifest, indent=1))
+        os.replace(tmp, out / "manifest.json")
+
+    save()
+    pool = None
+    results: Iterable = ()
     if jobs and workers == 1:  # in this process: no start-up cost
         _init_worker(engine_cmd, timeout)
-        try:
-            for _ in tqdm(map(_worker_game, jobs), total=len(jobs), desc="self-play", unit="game"):
-                pass
-        finally:
-            _close_worker()
+        results = map(_worker_game, jobs)
     elif jobs:
-        ctx = get_context()
-        with ctx.Pool(workers, initializer=_init_worker, initargs=(engine_cmd, timeout)) as pool:
-            bar = tqdm(
-                pool.imap_unordered(_worker_game, jobs),
-                total=len(jobs),
-                desc="self-play",
-                unit="game",
-            )
-            for _ in bar:
-                pass
-    manifest["games_written"] = len(list(out.glob("game_*.sgf")))
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
+        pool = get_context().Pool(workers, initializer=_init_worker, initargs=(engine_cmd, timeout))
+        results = pool.imap_unordered(_worker_game, jobs)
+    try:
+        for i, _ in enumerate(tqdm(results, total=len(jobs), desc="self-play", unit="game")):
+            if (i + 1) % SAVE_EVERY == 0:
+                save()
+    finally:
+        if pool is not None:
+            pool.terminate()  # workers are idle (or interrupted); their engines see EOF and exit
+        _close_worker()
+        save()
     return manifest
 
 

@@ -4,8 +4,8 @@ Each game is a video: the empty board, then one frame per ply, drawn by
 :mod:`videoworld.go.render`. A sample is a clip of 1+H frames starting at the position after
 ``ply`` moves, tiled horizontally in ``frames.png`` (uint8 ``[S, (1+H)*S, 3]``), keyed
 ``g{game:06d}_p{ply:03d}``, with everything else in ``meta.json`` (the clip's moves, the moves
-before it, who is to move, result, source, game id, ply, ``valid`` frames, and on the test split
-the oracle labels). Clips near the end of a game are padded by repeating the last frame (it looks
+before it, who is to move, result, source, game id, ply, ``valid`` frames, the game's number of
+random opening moves, and on the test split the oracle labels). Clips near the end of a game are padded by repeating the last frame (it looks
 like the passes that end a game; ``valid`` counts the real frames); the final position, which has
 no next move, is not a clip.
 
@@ -13,7 +13,8 @@ Splits are by game (:func:`videoworld.go.splits.split_games`: the test split is 
 ``--test-games`` smallest ids, val a seeded fraction of the rest). Positions with ``--colour`` to
 move are kept (default black, the paper's training pairs); ``--colour-swap`` adds, on train and
 val, the other colour's positions with the stone colours swapped so they read as Black to move.
-Test positions start at ``--min-test-move`` and carry the oracle labels shipped in
+Train/val positions start at ``--min-train-move`` (default 0; set it to skip the random opening
+moves of self-play games as targets), test positions at ``--min-test-move``; test positions carry the oracle labels shipped in
 ``data_recipes/go/test_labels.json`` (made by :mod:`data_recipes.go_label`).
 
 Run: ``python -m data_recipes.go_shards`` (shipped games -> ``$VW_DATA/go/frames``).
@@ -76,10 +77,11 @@ def game_samples(rec: GameRecord, split: str, params: dict, labels: dict | None)
     grids = np.stack([b.grid for b in rec.boards()])  # [n+1, N, N]
     n = len(rec.moves)
     test = split == "test"
-    plies = positions(rec, colour, params["min_test_move"] if test else 0)
+    plies = positions(rec, colour, params["min_test_move"] if test else params["min_train_move"])
     jobs = [(p, False) for p in plies]
     if params["colour_swap"] and not test and colour != "both":
-        jobs += [(p, True) for p in range(n) if not wanted(rec.moves[p][0], colour)]
+        start = params["min_train_move"]
+        jobs += [(p, True) for p in range(start, n) if not wanted(rec.moves[p][0], colour)]
         jobs.sort()
     frames = {False: renderer.render_many(grids)}
     if any(s for _, s in jobs):
@@ -104,6 +106,7 @@ def game_samples(rec: GameRecord, split: str, params: dict, labels: dict | None)
             "komi": rec.komi,
             "num_moves": n,
             "board_size": rec.size,
+            "random_opening": rec.random_opening,
         }
         if test and labels is not None:
             if key not in labels:
@@ -133,9 +136,11 @@ def build(
     val_fraction: float = 0.05,
     seed: int = 0,
     min_test_move: int = 10,
+    min_train_move: int = 0,
     games_per_shard: int = 20,
     labels: Path | str | None = DEFAULT_LABELS,
     workers: int | None = None,
+    max_games: int | None = None,
 ) -> dict:
     """Write ``train`` / ``val`` / ``test`` shards of ``games`` under ``out``; returns a summary
     (per split: games, samples, shards written and skipped)."""
@@ -149,6 +154,8 @@ def build(
         raise ValueError(f"H must be >= 1 (frames after the first), got {H}")
     out = Path(out) if out is not None else default_out()
     records, report = load_games(games)
+    if max_games is not None:
+        records = records[:max_games]  # the smallest ids
     if not records:
         raise FileNotFoundError(f"no 9x9 games in {games} (import report: {report.as_dict()})")
     label_map = None
@@ -181,6 +188,7 @@ def build(
         colour=colour,
         colour_swap=colour_swap,
         min_test_move=min_test_move,
+        min_train_move=min_train_move,
         labels=str(labels),
     )
     writers = {s: ShardSetWriter(out / s, RECIPE, RECIPE_VERSION) for s in SPLITS}
@@ -236,9 +244,10 @@ def build(
             test_games=test_games,
             val_fraction=val_fraction,
             seed=seed,
-            min_move=min_test_move if split == "test" else 0,
+            min_move=min_test_move if split == "test" else min_train_move,
             games_per_shard=games_per_shard,
             num_games=len(splits[split]),
+            max_games=max_games,
             game_ids=splits[split],
             oracle_labels=str(labels) if split == "test" and label_map is not None else None,
             padding="clips with fewer than H later frames repeat the last frame; meta.valid "
@@ -272,9 +281,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
     p.add_argument("--val-fraction", type=float, default=0.05)
     p.add_argument("--seed", type=int, default=0, help="seed of the val split")
     p.add_argument("--min-test-move", type=int, default=10, help="first ply of test positions")
+    p.add_argument("--min-train-move", type=int, default=0, help="first ply of train/val positions")
     p.add_argument("--games-per-shard", type=int, default=20)
     p.add_argument("--labels", default=str(DEFAULT_LABELS), help="oracle labels JSON or 'none'")
     p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    p.add_argument("--max-games", type=int, default=None, help="use only the first N games by id")
     args = p.parse_args(argv)
     summary = build(
         args.games,
@@ -287,9 +298,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
         args.val_fraction,
         args.seed,
         args.min_test_move,
+        args.min_train_move,
         args.games_per_shard,
         args.labels,
         args.workers,
+        args.max_games,
     )
     print(json.dumps(summary), file=sys.stderr)
     return summary

@@ -1,7 +1,7 @@
 """Statistics of the Video-GoBench games (supplement C, fig. C.2).
 
-From the games and the same game-level split as the shards (:func:`videoworld.go.splits.
-split_games`), writes ``stats.json`` and PNG plots (matplotlib, Agg backend) into ``--out``:
+From a frames dataset (``--data``: its manifests give the games and splits) or from a games
+folder split like the shard recipe does (:func:`videoworld.go.splits.split_games`), writes ``stats.json`` and PNG plots (matplotlib, Agg backend) into ``--out``:
 
 - ``unique_states.png`` (fig. C.2a): unique board states by move number in the training split,
   and their share of the games that reach that move;
@@ -27,9 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
+from videoworld.data.shards import read_manifest
 from videoworld.go.augment import NUM_SYMMETRIES, symmetry_grid
 from videoworld.go.sgf_io import GameRecord, load_games
-from videoworld.go.splits import split_games
+from videoworld.go.splits import SPLITS, split_games
 
 
 def default_out() -> Path:
@@ -60,6 +61,7 @@ def compute(
 ) -> dict:
     """All statistics as a JSON-able dict."""
     by_id = {r.game_id: r for r in records}
+    records = [by_id[i] for ids in splits.values() for i in ids]  # the games of the splits
     train = [by_id[i] for i in splits["train"]]
     test = [by_id[i] for i in splits["test"]]
     train_states = states_by_move(train, canonical)
@@ -168,25 +170,46 @@ def plot(stats: dict, out: Path) -> list[Path]:
 
 
 def run(
-    games: Path | str = "data_recipes/go/games",
+    games: Path | str | None = None,
     out: Path | str | None = None,
     test_games: int = 50,
     val_fraction: float = 0.05,
     seed: int = 0,
     canonical: bool = False,
+    data: Path | str | None = None,
 ) -> dict:
-    """Compute the statistics of ``games`` and write ``stats.json`` and the plots to ``out``."""
+    """Compute the statistics and write ``stats.json`` and the plots to ``out``.
+
+    With ``data`` (a frames dataset folder made by :mod:`data_recipes.go_shards`), the splits and,
+    unless ``games`` is given, the games are those recorded in its manifests; otherwise the games
+    of ``games`` (default: the shipped ones) are split like the shard recipe does.
+    """
     out = Path(out) if out is not None else default_out()
     out.mkdir(parents=True, exist_ok=True)
+    splits = None
+    if data is not None:
+        manifests = {s: read_manifest(Path(data) / s, "make data") for s in SPLITS}
+        splits = {s: list(m["game_ids"]) for s, m in manifests.items()}
+        games = games or manifests["train"]["source"]
+    games = games or "data_recipes/go/games"
     records, report = load_games(games)
     if not records:
         raise FileNotFoundError(
             f"no 9x9 games in {games}: run 'python -m data_recipes."
             "go_selfplay' or point --games at an SGF folder"
         )
-    splits = split_games([r.game_id for r in records], test_games, val_fraction, seed)
+    if splits is None:
+        splits = split_games([r.game_id for r in records], test_games, val_fraction, seed)
+    known = {r.game_id for r in records}
+    missing = [g for ids in splits.values() for g in ids if g not in known]
+    if missing:
+        raise FileNotFoundError(
+            f"{len(missing)} games of the dataset {data} (e.g. id {missing[0]}) are not in "
+            f"{games}: pass the games folder the shards were made from with --games"
+        )
     stats = {
         "source": str(games),
+        "data": str(data) if data is not None else None,
         "import_report": report.as_dict(),
         **compute(records, splits, canonical),
     }
@@ -199,7 +222,10 @@ def main(argv: Sequence[str] | None = None) -> dict:
     """Command line for :func:`run` (``videoworld data go-stats``)."""
     p = argparse.ArgumentParser(prog="go-stats", description=__doc__.split("\n\n")[0])
     p.add_argument(
-        "--games", type=Path, default=Path("data_recipes/go/games"), help="SGF folder, .zip or .tar"
+        "--games", type=Path, default=None, help="SGF folder, .zip or .tar (default: shipped)"
+    )
+    p.add_argument(
+        "--data", type=Path, default=None, help="frames dataset: take its splits and games"
     )
     p.add_argument("--out", type=Path, default=None, help="default: $VW_DATA/go/stats")
     p.add_argument("--test-games", type=int, default=50)
@@ -207,7 +233,15 @@ def main(argv: Sequence[str] | None = None) -> dict:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--canonical", action="store_true", help="merge states equal up to symmetry")
     args = p.parse_args(argv)
-    stats = run(args.games, args.out, args.test_games, args.val_fraction, args.seed, args.canonical)
+    stats = run(
+        args.games,
+        args.out,
+        args.test_games,
+        args.val_fraction,
+        args.seed,
+        args.canonical,
+        args.data,
+    )
     print(
         f"{stats['num_games']} games, {stats['unique_states_train_total']} unique train "
         f"states, {stats['duplicate_games']} duplicate games; plots in {args.out or default_out()}",

@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from data_recipes.robot_samples import clip_samples, episode_sample
+
 RECIPE = "robot_demos"
 RECIPE_VERSION = "1"
 VAL_EPISODE_OFFSET = 500_000
@@ -61,7 +63,9 @@ class RobotDemosConfig:
         workers: worker processes.
     """
 
-    out: str = field(default_factory=lambda: os.path.join(os.environ.get("VW_DATA", "data"), "robot"))
+    out: str = field(
+        default_factory=lambda: os.path.join(os.environ.get("VW_DATA", "data"), "robot")
+    )
     train_episodes: int = 288
     val_episodes: int = 48
     episodes_per_shard: int = 8
@@ -97,8 +101,12 @@ def _env(cfg: RobotDemosConfig):
     key = (cfg.image_size, cfg.gripper_camera, cfg.gripper_image_size, cfg.max_steps)
     if key not in _ENV:
         cams = ("static", "gripper") if cfg.gripper_camera else ("static",)
-        _ENV[key] = TabletopEnv(image_size=cfg.image_size, cameras=cams,
-                                gripper_image_size=cfg.gripper_image_size, max_episode_steps=cfg.max_steps)
+        _ENV[key] = TabletopEnv(
+            image_size=cfg.image_size,
+            cameras=cams,
+            gripper_image_size=cfg.gripper_image_size,
+            max_episode_steps=cfg.max_steps,
+        )
     return _ENV[key]
 
 
@@ -124,55 +132,29 @@ def record_episode(cfg: RobotDemosConfig, episode: int, split: str) -> dict:
         if action is not None:
             rec["actions"].append(action)
 
-    result = run_expert_episode(env, seed, options={"task": task}, on_reset=lambda o, i: keep(o), on_step=keep,
-                                give_up=cfg.give_up)
+    result = run_expert_episode(
+        env,
+        seed,
+        options={"task": task},
+        on_reset=lambda o, i: keep(o),
+        on_step=keep,
+        give_up=cfg.give_up,
+    )
     return {
-        "episode": episode, "seed": seed, "split": split, "task": task,
-        "instruction": result["instruction"], "instruction_split": env.instruction_split,
-        "success": result["success"], "num_steps": result["steps"],
-        "static": np.stack(rec["static"]), "gripper": np.stack(rec["gripper"]) if rec["gripper"] else None,
+        "episode": episode,
+        "seed": seed,
+        "split": split,
+        "task": task,
+        "instruction": result["instruction"],
+        "instruction_split": env.instruction_split,
+        "success": result["success"],
+        "num_steps": result["steps"],
+        "static": np.stack(rec["static"]),
+        "gripper": np.stack(rec["gripper"]) if rec["gripper"] else None,
         "actions": np.stack(rec["actions"]).astype(np.float32),
         "robot_obs": np.stack(rec["robot_obs"]).astype(np.float32),
         "scene_obs": np.stack(rec["scene_obs"]).astype(np.float32),
     }
-
-
-def _tile(frames: np.ndarray) -> np.ndarray:
-    """[N, S, S, 3] -> [S, N*S, 3] (frame k in columns k*S:(k+1)*S)."""
-    n, s, _, c = frames.shape
-    return np.ascontiguousarray(frames.transpose(1, 0, 2, 3).reshape(s, n * s, c))
-
-
-def episode_meta(ep: dict) -> dict:
-    from videoworld.envs.tasks import TASKS
-
-    keys = ("episode", "seed", "split", "task", "instruction", "instruction_split", "success", "num_steps")
-    return {**{k: ep[k] for k in keys}, "group": TASKS[ep["task"]].group}
-
-
-def clip_samples(ep: dict, cfg: RobotDemosConfig) -> list[dict]:
-    """The clips of one episode: 1+H frames with stride ``frame_stride``, one every ``clip_every`` steps."""
-    span = cfg.H * cfg.frame_stride
-    out = []
-    for t in range(0, ep["num_steps"] - span + 1, cfg.clip_every):
-        idx = list(range(t, t + span + 1, cfg.frame_stride))
-        meta = {**episode_meta(ep), "step": t, "H": cfg.H, "frame_stride": cfg.frame_stride,
-                "frame_steps": idx, "actions": ep["actions"][t:t + span].tolist(),
-                "robot_obs": ep["robot_obs"][idx].tolist(), "scene_obs": ep["scene_obs"][idx].tolist()}
-        sample = {"__key__": f"e{ep['episode']:06d}_t{t:04d}", "frames.png": _tile(ep["static"][idx]), "meta.json": meta}
-        if ep["gripper"] is not None:
-            sample["frames_gripper.png"] = _tile(ep["gripper"][idx])
-        out.append(sample)
-    return out
-
-
-def episode_sample(ep: dict) -> dict:
-    sample = {"__key__": f"e{ep['episode']:06d}", "frames.png": _tile(ep["static"]),
-              "actions.npy": ep["actions"], "robot_obs.npy": ep["robot_obs"],
-              "scene_obs.npy": ep["scene_obs"], "meta.json": episode_meta(ep)}
-    if ep["gripper"] is not None:
-        sample["frames_gripper.png"] = _tile(ep["gripper"])
-    return sample
 
 
 def write_unit(job: tuple[RobotDemosConfig, str, int, list[int]]) -> dict:
@@ -185,10 +167,22 @@ def write_unit(job: tuple[RobotDemosConfig, str, int, list[int]]) -> dict:
     frames = sum(e["num_steps"] + 1 for e in eps)
     kept = [e for e in eps if e["success"] or cfg.keep_failures]
     root = Path(cfg.out)
-    n_clips = write_shard(root / "frames" / split, index, (c for e in kept for c in clip_samples(e, cfg)))
+    n_clips = write_shard(
+        root / "frames" / split,
+        index,
+        (c for e in kept for c in clip_samples(e, cfg.H, cfg.frame_stride, cfg.clip_every)),
+    )
     n_eps = write_shard(root / "episodes" / split, index, (episode_sample(e) for e in kept))
-    return {"split": split, "index": index, "clips": n_clips, "episodes": n_eps, "frames": frames,
-            "successes": sum(e["success"] for e in eps), "attempts": len(eps), "seconds": time.time() - t0}
+    return {
+        "split": split,
+        "index": index,
+        "clips": n_clips,
+        "episodes": n_eps,
+        "frames": frames,
+        "successes": sum(e["success"] for e in eps),
+        "attempts": len(eps),
+        "seconds": time.time() - t0,
+    }
 
 
 def _check_params(split_dir: Path, params: dict) -> None:
@@ -199,8 +193,10 @@ def _check_params(split_dir: Path, params: dict) -> None:
         old = json.loads(manifest.read_text()).get("params")
         if old is not None and old != params:
             diff = {k: (old.get(k), v) for k, v in params.items() if old.get(k) != v}
-            raise SystemExit(f"{split_dir} was made with other parameters {diff} (old, new): "
-                             f"delete it or rerun with the same arguments")
+            raise SystemExit(
+                f"{split_dir} was made with other parameters {diff} (old, new): "
+                f"delete it or rerun with the same arguments"
+            )
 
 
 def generate(cfg: RobotDemosConfig, progress: bool = True) -> dict:
@@ -215,7 +211,10 @@ def generate(cfg: RobotDemosConfig, progress: bool = True) -> dict:
         raise ValueError(f"unknown tasks {bad}: choose from {', '.join(TASK_NAMES)}")
     root, params = Path(cfg.out), cfg.params()
     writers, jobs = {}, []
-    for split, count, offset in (("train", cfg.train_episodes, 0), ("val", cfg.val_episodes, VAL_EPISODE_OFFSET)):
+    for split, count, offset in (
+        ("train", cfg.train_episodes, 0),
+        ("val", cfg.val_episodes, VAL_EPISODE_OFFSET),
+    ):
         for kind in ("frames", "episodes"):
             _check_params(root / kind / split, params)
             writers[kind, split] = ShardSetWriter(root / kind / split, RECIPE, RECIPE_VERSION)
@@ -233,44 +232,94 @@ def generate(cfg: RobotDemosConfig, progress: bool = True) -> dict:
         for r in results:
             writers["frames", r["split"]].record(r["index"], r["clips"])
             writers["episodes", r["split"]].record(r["index"], r["episodes"])
-            frames, attempts, successes = frames + r["frames"], attempts + r["attempts"], successes + r["successes"]
+            frames, attempts, successes = (
+                frames + r["frames"],
+                attempts + r["attempts"],
+                successes + r["successes"],
+            )
             bar.update(1)
-            bar.set_postfix(fps=f"{frames / max(time.time() - t0, 1e-9):.0f}", success=f"{successes}/{attempts}")
+            bar.set_postfix(
+                fps=f"{frames / max(time.time() - t0, 1e-9):.0f}", success=f"{successes}/{attempts}"
+            )
     finally:
         bar.close()
         if pool:
             pool.close()
             pool.join()
     s, gs = cfg.image_size, cfg.gripper_image_size
-    common = dict(source="videoworld.envs scripted expert in the CALVIN-like PyBullet tabletop",
-                  params=params, H=cfg.H, image_size=s, frame_stride=cfg.frame_stride)
+    common = dict(
+        source="videoworld.envs scripted expert in the CALVIN-like PyBullet tabletop",
+        params=params,
+        H=cfg.H,
+        image_size=s,
+        frame_stride=cfg.frame_stride,
+    )
     for split in ("train", "val"):
         clip_shapes = {"frames.png": [s, (1 + cfg.H) * s, 3]}
-        ep_shapes = {"frames.png": [s, "(T+1)*S", 3], "actions.npy": ["T", 7],
-                     "robot_obs.npy": ["T+1", 15], "scene_obs.npy": ["T+1", 24]}
+        ep_shapes = {
+            "frames.png": [s, "(T+1)*S", 3],
+            "actions.npy": ["T", 7],
+            "robot_obs.npy": ["T+1", 15],
+            "scene_obs.npy": ["T+1", 24],
+        }
         if cfg.gripper_camera:
             clip_shapes["frames_gripper.png"] = [gs, (1 + cfg.H) * gs, 3]
             ep_shapes["frames_gripper.png"] = [gs, "(T+1)*S", 3]
-        writers["frames", split].finish(**common, shapes=clip_shapes, dtypes={"frames.png": "uint8"})
-        writers["episodes", split].finish(**common, shapes=ep_shapes,
-                                          dtypes={"frames.png": "uint8", "actions.npy": "float32",
-                                                  "robot_obs.npy": "float32", "scene_obs.npy": "float32"})
+        writers["frames", split].finish(
+            **common, shapes=clip_shapes, dtypes={"frames.png": "uint8"}
+        )
+        writers["episodes", split].finish(
+            **common,
+            shapes=ep_shapes,
+            dtypes={
+                "frames.png": "uint8",
+                "actions.npy": "float32",
+                "robot_obs.npy": "float32",
+                "scene_obs.npy": "float32",
+            },
+        )
     elapsed = time.time() - t0
-    return {"shards_written": len(jobs), "frames": frames, "seconds": elapsed,
-            "frames_per_s": frames / max(elapsed, 1e-9), "successes": successes, "attempts": attempts}
+    return {
+        "shards_written": len(jobs),
+        "frames": frames,
+        "seconds": elapsed,
+        "frames_per_s": frames / max(elapsed, 1e-9),
+        "successes": successes,
+        "attempts": attempts,
+    }
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="robot-demos", description=__doc__.split("\n\n")[0])
     d = RobotDemosConfig()
     ap.add_argument("--out", default=d.out, help="dataset root (default $VW_DATA/robot)")
-    for name in ("train_episodes", "val_episodes", "episodes_per_shard", "image_size", "gripper_image_size",
-                 "H", "frame_stride", "clip_every", "seed", "max_steps", "give_up", "workers"):
-        ap.add_argument(f"--{name.replace('_', '-')}", dest=name, type=int, default=getattr(d, name))
+    for name in (
+        "train_episodes",
+        "val_episodes",
+        "episodes_per_shard",
+        "image_size",
+        "gripper_image_size",
+        "H",
+        "frame_stride",
+        "clip_every",
+        "seed",
+        "max_steps",
+        "give_up",
+        "workers",
+    ):
+        ap.add_argument(
+            f"--{name.replace('_', '-')}", dest=name, type=int, default=getattr(d, name)
+        )
     ap.add_argument("--gripper-camera", action="store_true", help="also record the gripper camera")
     ap.add_argument("--keep-failures", action="store_true", help="keep failed expert episodes")
     ap.add_argument("--val-instructions", choices=("train", "heldout"), default=d.val_instructions)
     ap.add_argument("--tasks", nargs="*", default=[], help="task names (default: all 12)")
+    ap.add_argument(
+        "--episodes-per-task",
+        type=int,
+        default=0,
+        help="shortcut: N train and max(1, N // 6) val episodes per task (overrides the counts)",
+    )
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 
@@ -278,15 +327,24 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = vars(build_parser().parse_args(argv))
     quiet = args.pop("quiet")
+    per_task = args.pop("episodes_per_task")
     args["tasks"] = tuple(args["tasks"])
+    if per_task > 0:
+        from videoworld.envs.tasks import TASK_NAMES
+
+        n_tasks = len(args["tasks"] or TASK_NAMES)
+        args["train_episodes"] = per_task * n_tasks
+        args["val_episodes"] = max(1, per_task // 6) * n_tasks
     cfg = RobotDemosConfig(**args)
     for name in ("H", "frame_stride", "clip_every", "episodes_per_shard", "image_size", "workers"):
         if getattr(cfg, name) < 1:
             raise SystemExit(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
     summary = generate(cfg, progress=not quiet)
-    print(f"robot demos: {summary['shards_written']} shards written, {summary['frames']} frames in "
-          f"{summary['seconds']:.0f} s ({summary['frames_per_s']:.1f} frames/s), expert success "
-          f"{summary['successes']}/{summary['attempts']} -> {cfg.out}")
+    print(
+        f"robot demos: {summary['shards_written']} shards written, {summary['frames']} frames in "
+        f"{summary['seconds']:.0f} s ({summary['frames_per_s']:.1f} frames/s), expert success "
+        f"{summary['successes']}/{summary['attempts']} -> {cfg.out}"
+    )
     return 0
 
 

@@ -36,8 +36,14 @@ def _run_task(args: tuple[str, int, int, int]) -> dict:
     }
 
 
-def evaluate(tasks: list[str], episodes: int = 100, seed: int = 0, workers: int = 1,
-             max_steps: int = 360, progress: bool = True) -> list[dict]:
+def evaluate(
+    tasks: list[str],
+    episodes: int = 100,
+    seed: int = 0,
+    workers: int = 1,
+    max_steps: int = 360,
+    progress: bool = True,
+) -> list[dict]:
     """Success rate of the scripted expert for each task (one process per task, ``workers`` at once)."""
     jobs = [(t, episodes, seed, max_steps) for t in tasks]
     if workers <= 1:
@@ -62,8 +68,10 @@ def format_table(rows: list[dict]) -> str:
 
     lines = ["| task | group | success | rate % | mean steps |", "|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['task']} | {TASKS[r['task']].group} | {r['successes']}/{r['episodes']} "
-                     f"| {100 * r['rate']:.1f} | {r['mean_steps']:.0f} |")
+        lines.append(
+            f"| {r['task']} | {TASKS[r['task']].group} | {r['successes']}/{r['episodes']} "
+            f"| {100 * r['rate']:.1f} | {r['mean_steps']:.0f} |"
+        )
     groups: dict[str, list[dict]] = {}
     for r in rows:
         groups.setdefault(TASKS[r["task"]].group, []).append(r)
@@ -78,8 +86,12 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="robot-expert-eval", description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=100, help="seeded episodes per task")
-    ap.add_argument("--seed", type=int, default=0, help="base seed (episode i of task k: seed + 1000k + i)")
-    ap.add_argument("--tasks", nargs="*", default=list(TASK_NAMES), help="task names (default: all 12)")
+    ap.add_argument(
+        "--seed", type=int, default=0, help="base seed (episode i of task k: seed + 1000k + i)"
+    )
+    ap.add_argument(
+        "--tasks", nargs="*", default=list(TASK_NAMES), help="task names (default: all 12)"
+    )
     ap.add_argument("--workers", type=int, default=1, help="processes (one task per process)")
     ap.add_argument("--max-steps", type=int, default=360, help="episode limit (CALVIN: 360)")
     ap.add_argument("--min-rate", type=float, default=0.95, help="exit 1 if a task is below this")

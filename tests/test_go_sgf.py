@@ -70,9 +70,10 @@ def test_tar_and_folder_and_import_recipe(tmp_path):
 
 
 def test_numbered_names_keep_their_ids_and_round_trip(tmp_path):
-    rec = GameRecord([("b", (2, 2)), ("w", (6, 6))], result="W+R")
+    rec = GameRecord([("b", (2, 2)), ("w", (6, 6))], result="W+R", random_opening=1)
     (tmp_path / "game_000007.sgf").write_bytes(to_sgf(rec))
     (tmp_path / "zzz.sgf").write_bytes(GOOD)
     games, _ = load_games(tmp_path)
     assert [(g.source, g.game_id) for g in games] == [("game_000007.sgf", 7), ("zzz.sgf", 8)]
     assert games[0].moves == rec.moves and games[0].result == "W+R"
+    assert games[0].random_opening == 1 and games[1].random_opening == 0

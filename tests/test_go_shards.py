@@ -145,6 +145,26 @@ def test_colour_swap_and_both_colours(games, tmp_path):
     assert np.array_equal(g1 == 1, g2 == 2) and np.array_equal(g1 == 2, g2 == 1)
 
 
+def test_min_train_move_max_games_and_stats_of_a_dataset(games, tmp_path):
+    frames = tmp_path / "frames"
+    go_shards.build(
+        games / "games",
+        frames,
+        H=1,
+        test_games=2,
+        val_fraction=0.0,
+        min_train_move=4,
+        labels=None,
+        workers=1,
+        max_games=6,
+    )
+    plies = [s["meta.json"]["ply"] for s in read_split(frames / "train")]
+    assert plies and min(plies) == 4 and read_manifest(frames / "train")["min_move"] == 4
+    assert read_manifest(frames / "train")["game_ids"] == [2, 3, 4, 5]
+    stats = go_stats.main(["--data", str(frames), "--out", str(tmp_path / "stats")])
+    assert stats["num_games"] == 6 and stats["split_games"] == {"train": 4, "val": 0, "test": 2}
+
+
 def test_missing_labels_say_what_to_run(games, tmp_path):
     (tmp_path / "empty.json").write_text(json.dumps({"labels": {}}))
     with pytest.raises(KeyError, match="go_label"):

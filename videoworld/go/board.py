@@ -12,6 +12,7 @@ Coordinates follow sgfmill: a point is ``(row, col)`` with row 0 the bottom line
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Iterator
 
 import numpy as np
@@ -27,6 +28,19 @@ Move = Point | None
 
 class IllegalMove(ValueError):
     """A move that the rules forbid (occupied point, suicide, ko, superko, game over)."""
+
+
+@functools.lru_cache(maxsize=32)
+def _neighbour_table(size: int) -> list[list[list[Point]]]:
+    """``table[r][c]``: the on-board orthogonal neighbours of ``(r, c)`` (shared, read-only)."""
+    steps = ((1, 0), (-1, 0), (0, 1), (0, -1))
+    return [
+        [
+            [(r + dr, c + dc) for dr, dc in steps if 0 <= r + dr < size and 0 <= c + dc < size]
+            for c in range(size)
+        ]
+        for r in range(size)
+    ]
 
 
 def other(colour: str) -> str:
@@ -55,17 +69,7 @@ class Board:
         self.passes = 0
         self.moves: list[tuple[str, Move]] = []
         self._history: set[bytes] = {self.grid.tobytes()}
-        self._nbrs = [
-            [
-                [
-                    (r + dr, c + dc)
-                    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))
-                    if 0 <= r + dr < size and 0 <= c + dc < size
-                ]
-                for c in range(size)
-            ]
-            for r in range(size)
-        ]
+        self._nbrs = _neighbour_table(size)
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -97,7 +101,7 @@ class Board:
         return board
 
     def copy(self) -> Board:
-        new = Board.__new__(Board)
+        new = type(self).__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.grid = self.grid.copy()
         new.moves = list(self.moves)

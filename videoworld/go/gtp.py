@@ -93,7 +93,7 @@ class GTPEngine:
         self._lines: queue.Queue[str | None] = queue.Queue()
         self._pending: list[str] = []
         self._next_id = 1
-        self._setup: dict[str, str] = {}  # boardsize / komi, replayed on restart
+        self._setup: dict[str, str] = {}  # boardsize / komi / level, replayed on restart
         self._moves: list[tuple[str, str]] = []  # (colour, vertex) played so far
 
     # ------------------------------------------------------------------ process
@@ -125,7 +125,7 @@ class GTPEngine:
         return self.proc is not None and self.proc.poll() is None
 
     def restart(self) -> None:
-        """Kill the engine if running, start it again, replay board size, komi and moves."""
+        """Kill the engine if running, start it again, replay board size, komi, level and moves."""
         self._kill()
         self.start()
         for cmd, arg in self._setup.items():
@@ -199,7 +199,7 @@ class GTPEngine:
     def _track(self, command: str, reply: str) -> None:
         words = command.split()
         name = words[0] if words else ""
-        if name in ("boardsize", "komi") and len(words) > 1:
+        if name in ("boardsize", "komi", "level") and len(words) > 1:
             self._setup[name] = words[1]
             if name == "boardsize":
                 self._moves = []

@@ -29,7 +29,7 @@ WHITE_EDGE = (120, 120, 115)
 STONE_RADIUS = 0.46  # of the point spacing
 STAR_RADIUS = 0.12
 INNER = 0.3  # the reader averages the central (2 * INNER) part of each tile
-CHUNK = 64  # frames per vectorised step (keeps intermediates in cache)
+CHUNK_BYTES = 1 << 20  # bytes of frames per vectorised step (keeps intermediates in cache)
 SUPERSAMPLE = 5  # odd, so sub-pixel samples are symmetric about a pixel centre
 
 
@@ -89,6 +89,7 @@ class BoardRenderer:
         self.image_size = image_size
         self.board_size = board_size
         self.cell, self.offset = layout(image_size, board_size)
+        self.chunk = max(1, CHUNK_BYTES // (image_size * image_size * 3))  # frames per step
         self.tiles = self._make_tiles()  # [3, N, N, cell, cell, 3], image row order
         self.background = np.empty((image_size, image_size, 3), np.uint8)
         self.background[:] = WOOD
@@ -158,10 +159,11 @@ class BoardRenderer:
         out = np.empty((len(grids), self.image_size, self.image_size, 3), np.uint8)
         out[:] = self.background
         rs, cs = self.region
-        for lo in range(0, len(grids), CHUNK):
-            g = grids[lo : lo + CHUNK, ::-1].astype(np.intp)  # image rows run top to bottom
+        chunk = self.chunk
+        for lo in range(0, len(grids), chunk):
+            g = grids[lo : lo + chunk, ::-1].astype(np.intp)  # image rows run top to bottom
             board = self.tiles[g, self._rows, self._cols]  # [b, N, N, cell, cell, 3]
-            out[lo : lo + CHUNK, rs, cs] = rearrange(board, "b r c h w ch -> b (r h) (c w) ch")
+            out[lo : lo + chunk, rs, cs] = rearrange(board, "b r c h w ch -> b (r h) (c w) ch")
         return out
 
     # ------------------------------------------------------------------ read
@@ -174,10 +176,11 @@ class BoardRenderer:
             raise ValueError(f"frames must be [B, {s}, {s}, 3], got {frames.shape}")
         rs, cs = self.region
         out = np.empty((len(frames), self.board_size, self.board_size), np.int8)
-        for lo in range(0, len(frames), CHUNK):
-            feats = self._features(frames[lo : lo + CHUNK, rs, cs])  # [b, N, N, 3]
+        chunk = self.chunk
+        for lo in range(0, len(frames), chunk):
+            feats = self._features(frames[lo : lo + chunk, rs, cs])  # [b, N, N, 3]
             dist = ((feats[:, None] - self._means[None]) ** 2).sum(-1)  # [b, 3, N, N]
-            out[lo : lo + CHUNK] = dist.argmin(1)[:, ::-1]
+            out[lo : lo + chunk] = dist.argmin(1)[:, ::-1]
         return out
 
     def _features(self, board: np.ndarray) -> np.ndarray:
@@ -225,9 +228,9 @@ def move_between(before: np.ndarray, after: np.ndarray) -> Move | str:
 
 
 def benchmark(image_size: int = 64, frames: int = 5000, seed: int = 0) -> dict:
-    """Frames per second of :meth:`BoardRenderer.render` (one frame per call, as a recipe or an
-    agent uses it), of :meth:`BoardRenderer.render_many` and of :meth:`BoardRenderer.read_many`
-    on this process's core (the issue asks >= 2000 frames/s at 64 px)."""
+    """Frames per second of :meth:`BoardRenderer.render` (one frame per call, as an agent uses
+    it), of :meth:`BoardRenderer.render_many` and :meth:`BoardRenderer.read_many` (batches of 256
+    frames), on this process's core (the issue asks >= 2000 frames/s at 64 px)."""
     import time
 
     renderer = BoardRenderer(image_size)
@@ -236,12 +239,16 @@ def benchmark(image_size: int = 64, frames: int = 5000, seed: int = 0) -> dict:
     for g in grids:
         renderer.render(g)
     single = frames / (time.perf_counter() - t)
-    t = time.perf_counter()
-    images = renderer.render_many(grids)
-    batched = frames / (time.perf_counter() - t)
-    t = time.perf_counter()
-    renderer.read_many(images)
-    read = frames / (time.perf_counter() - t)
+    batches = [grids[i : i + 256] for i in range(0, frames, 256)]  # a game's worth or so
+    t_render = t_read = 0.0
+    for b in batches:
+        t = time.perf_counter()
+        images = renderer.render_many(b)
+        t_render += time.perf_counter() - t
+        t = time.perf_counter()
+        renderer.read_many(images)
+        t_read += time.perf_counter() - t
+    batched, read = frames / t_render, frames / t_read
     return {
         "image_size": image_size,
         "frames": frames,

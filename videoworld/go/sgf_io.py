@@ -21,6 +21,7 @@ from sgfmill import sgf
 from videoworld.go.board import DEFAULT_KOMI, Board, IllegalMove, Move
 
 _NUMBERED = re.compile(r"game_(\d+)\.sgf$")
+_RANDOM_OPENING = re.compile(r"random_opening=(\d+)")
 
 
 @dataclass
@@ -36,6 +37,7 @@ class GameRecord:
     source: str = ""
     game_id: int = -1
     setup: list[tuple[str, tuple[int, int]]] = field(default_factory=list)
+    random_opening: int = 0  # leading random moves (self-play diversity), from GC[random_opening=N]
 
     def boards(self) -> list[Board]:
         """The board after each ply: ``[initial, after move 1, ..., after the last move]``."""
@@ -135,7 +137,17 @@ def parse_game(data: bytes, name: str = "", size: int | None = 9) -> GameRecord 
                 moves.append((colour, move))
     except ValueError as err:
         raise ValueError(f"bad move property: {err}") from err
-    record = GameRecord(moves, game.get_size(), komi, str(result), name, setup=setup)
+    comment = root.get("GC") if root.has_property("GC") else ""
+    found = _RANDOM_OPENING.search(str(comment))
+    record = GameRecord(
+        moves,
+        game.get_size(),
+        komi,
+        str(result),
+        name,
+        setup=setup,
+        random_opening=int(found.group(1)) if found else 0,
+    )
     board = record.initial_board()
     for i, (colour, move) in enumerate(moves):
         try:
@@ -190,6 +202,8 @@ def to_sgf(record: GameRecord) -> bytes:
     root.set("KM", record.komi)
     if record.result:
         root.set("RE", record.result)
+    if record.random_opening:
+        root.set("GC", f"random_opening={record.random_opening}")
     if record.setup:
         root.set_setup_stones(
             {p for c, p in record.setup if c == "b"}, {p for c, p in record.setup if c == "w"}
