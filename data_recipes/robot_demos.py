@@ -289,6 +289,18 @@ def generate(cfg: RobotDemosConfig, progress: bool = True) -> dict:
     }
 
 
+def _field_help(name: str) -> str:
+    """The attribute's line of the :class:`RobotDemosConfig` docstring (the --help text)."""
+    doc = RobotDemosConfig.__doc__ or ""
+    marker = f"        {name}: "
+    start = doc.find(marker)
+    if start < 0:
+        return name
+    end = doc.find("\n        ", start + len(marker))
+    text = doc[start + len(marker) : end if end > 0 else None]
+    return " ".join(text.split()).rstrip(".")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="robot-demos", description=__doc__.split("\n\n")[0])
     d = RobotDemosConfig()
@@ -308,7 +320,11 @@ def build_parser() -> argparse.ArgumentParser:
         "workers",
     ):
         ap.add_argument(
-            f"--{name.replace('_', '-')}", dest=name, type=int, default=getattr(d, name)
+            f"--{name.replace('_', '-')}",
+            dest=name,
+            type=int,
+            default=getattr(d, name),
+            help=f"{_field_help(name)} (default {getattr(d, name)})",
         )
     ap.add_argument("--gripper-camera", action="store_true", help="also record the gripper camera")
     ap.add_argument("--keep-failures", action="store_true", help="keep failed expert episodes")

@@ -14,8 +14,10 @@ from videoworld.envs.tabletop import TabletopEnv, delta_to_relative, relative_to
 
 def test_import_is_lazy():
     """Importing the package registers the env but does not import pybullet."""
-    code = "import sys, gymnasium as gym, videoworld.envs; print(%r in gym.registry, 'pybullet' in sys.modules)" % ENV_ID
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    code = f"import sys, gymnasium as gym, videoworld.envs; print({ENV_ID!r} in gym.registry, 'pybullet' in sys.modules)"
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
     assert out.split() == ["True", "False"]
 
 
@@ -31,8 +33,13 @@ def test_env_checker():
 
 
 def test_observation_layout_and_limit():
-    env = TabletopEnv(task="turn_on_led", cameras=("static", "gripper"), image_size=24,
-                      gripper_image_size=20, max_episode_steps=3)
+    env = TabletopEnv(
+        task="turn_on_led",
+        cameras=("static", "gripper"),
+        image_size=24,
+        gripper_image_size=20,
+        max_episode_steps=3,
+    )
     obs, info = env.reset(seed=1)
     assert obs["rgb_static"].shape == (24, 24, 3) and obs["rgb_gripper"].shape == (20, 20, 3)
     assert obs["robot_obs"].shape == (15,) and obs["scene_obs"].shape == (24,)

@@ -56,9 +56,14 @@ def test_push_needs_the_same_surface(env):
 
 def test_initial_states_make_tasks_possible(env):
     for seed in range(5):
-        for task, want in (("open_drawer", lambda s: s[1] < 0.06), ("close_drawer", lambda s: s[1] > 0.15),
-                           ("turn_on_lightbulb", lambda s: s[4] == 0), ("turn_off_lightbulb", lambda s: s[4] == 1),
-                           ("turn_on_led", lambda s: s[5] == 0), ("turn_off_led", lambda s: s[5] == 1)):
+        for task, want in (
+            ("open_drawer", lambda s: s[1] < 0.06),
+            ("close_drawer", lambda s: s[1] > 0.15),
+            ("turn_on_lightbulb", lambda s: s[4] == 0),
+            ("turn_off_lightbulb", lambda s: s[4] == 1),
+            ("turn_on_led", lambda s: s[5] == 0),
+            ("turn_off_led", lambda s: s[5] == 1),
+        ):
             obs, _ = env.reset(seed=seed, options={"task": task})
             assert want(obs["scene_obs"]), (task, seed, obs["scene_obs"][:6])
 

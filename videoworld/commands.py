@@ -16,6 +16,11 @@ register("data", "go-shards", "data_recipes.go_shards:main", "render games to Go
 register("data", "stats", "data_recipes.go_stats:main", "Video-GoBench statistics (supplement C): JSON and PNG plots")
 register("data", "robot-demos", "data_recipes.robot_demos:main", "scripted-expert tabletop episodes to robot shards")
 register("data", "robot-expert-eval", "data_recipes.robot_expert_eval:main", "success of the scripted expert per task")
+register("data", "robot-bench", "data_recipes.robot_bench:main", "benchmark robot data generation (frames/s)")
+register("data", "robot-media", "data_recipes.robot_media:main", "scene picture and expert rollout videos (docs/robot)")
+
+# stage tools
+register("idm", "label-curve", "videoworld.idm.label_curve:main", "IDM accuracy against label fraction (trains one IDM per fraction, PNG)")
 
 # evaluation and play
 register("eval", "go", "videoworld.evaluate.shortcuts:eval_go", "the Go evaluation stage (videoworld test --config configs/eval.yaml)")

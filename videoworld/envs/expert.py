@@ -56,7 +56,9 @@ class ScriptedExpert:
     def reset(self) -> None:
         env = self.env
         if env.scene is None:
-            raise RuntimeError("ScriptedExpert.reset needs a reset environment: call env.reset() first")
+            raise RuntimeError(
+                "ScriptedExpert.reset needs a reset environment: call env.reset() first"
+            )
         planner = getattr(self, f"_plan_{_family(env.task)}")
         self.plan = planner()
         self.index = 0
@@ -76,7 +78,9 @@ class ScriptedExpert:
         dist = float(np.linalg.norm(dpos))
         step = dpos if dist <= wp.speed else dpos * (wp.speed / dist)
         deuler = np.clip(wrap_angle(wp.euler - env.target_euler), -MAX_ROT_STEP, MAX_ROT_STEP)
-        at_target = dist <= wp.speed and np.all(np.abs(wrap_angle(wp.euler - env.target_euler)) <= MAX_ROT_STEP)
+        at_target = dist <= wp.speed and np.all(
+            np.abs(wrap_angle(wp.euler - env.target_euler)) <= MAX_ROT_STEP
+        )
         if at_target and self.index < len(self.plan):
             tcp = env.scene.robot.tcp_pose()[0]
             self.waited += 1
@@ -87,7 +91,9 @@ class ScriptedExpert:
                     self.finished_at = self.steps
         step = np.clip(step, -MAX_POS_STEP, MAX_POS_STEP)
         if env.action_mode == "absolute":
-            return np.concatenate([env.target_pos + step, wrap_angle(env.target_euler + deuler), [wp.gripper]]).astype(np.float32)
+            return np.concatenate(
+                [env.target_pos + step, wrap_angle(env.target_euler + deuler), [wp.gripper]]
+            ).astype(np.float32)
         return delta_to_relative(step, deuler, wp.gripper)
 
     # --- planners -------------------------------------------------------------------------
@@ -125,9 +131,13 @@ class ScriptedExpert:
         rot = self._down(np.pi + self._u(-0.3, 0.3))
         sweep = self._u(0.17, 0.20)
         return [
-            Waypoint(np.array([x0, y, z + self._u(0.07, 0.12)]), rot, -1.0, self._fast(), tol=0.015),
+            Waypoint(
+                np.array([x0, y, z + self._u(0.07, 0.12)]), rot, -1.0, self._fast(), tol=0.015
+            ),
             Waypoint(np.array([x0, y, z]), rot, -1.0, self._slow(), tol=0.006, patience=12),
-            Waypoint(np.array([x0 + sign * sweep, y, z]), rot, -1.0, self._u(0.008, 0.014), patience=6),
+            Waypoint(
+                np.array([x0 + sign * sweep, y, z]), rot, -1.0, self._u(0.008, 0.014), patience=6
+            ),
             Waypoint(np.array([x0 + sign * sweep, y, z + 0.1]), rot, -1.0, self._fast()),
         ]
 
@@ -141,7 +151,9 @@ class ScriptedExpert:
             z = h[2] + self._u(-0.006, 0.002)
             pull = self._u(0.16, 0.19)
             return [
-                Waypoint(np.array([x, y, z + self._u(0.10, 0.14)]), rot, -1.0, self._fast(), tol=0.01),
+                Waypoint(
+                    np.array([x, y, z + self._u(0.10, 0.14)]), rot, -1.0, self._fast(), tol=0.01
+                ),
                 Waypoint(np.array([x, y, z]), rot, -1.0, self._slow(), tol=0.005, patience=12),
                 Waypoint(np.array([x, y - pull, z]), rot, -1.0, self._slow(), patience=6),
                 Waypoint(np.array([x, y - pull, z + 0.1]), rot, -1.0, self._fast()),
@@ -186,9 +198,13 @@ class ScriptedExpert:
         env = self.env
         sc = env.scene
         top = sc.client.getLinkState(sc.desk, sc.link["button"], computeForwardKinematics=True)[4]
-        top = np.asarray(top) + np.array([self._u(-0.008, 0.008), self._u(-0.008, 0.008), BUTTON_TOP])
+        top = np.asarray(top) + np.array(
+            [self._u(-0.008, 0.008), self._u(-0.008, 0.008), BUTTON_TOP]
+        )
         rot = self._down(np.pi / 2 + self._u(-0.3, 0.3))
-        press = top - np.array([0, 0, 0.02 - 0.011 + self._u(0.0, 0.004)])  # fingertips 11 mm below the TCP
+        press = top - np.array(
+            [0, 0, 0.02 - 0.011 + self._u(0.0, 0.004)]
+        )  # fingertips 11 mm below the TCP
         above = top + np.array([0, 0, self._u(0.05, 0.1)])
         return [
             Waypoint(above, rot, -1.0, self._fast(), tol=0.01),
@@ -205,8 +221,15 @@ def _family(task: str) -> str:
     return "lightbulb" if task.endswith("_lightbulb") else "led"
 
 
-def run_expert_episode(env, seed: int, expert_seed: int | None = None, options: dict | None = None,
-                       on_reset=None, on_step=None, give_up: int | None = None) -> dict:
+def run_expert_episode(
+    env,
+    seed: int,
+    expert_seed: int | None = None,
+    options: dict | None = None,
+    on_reset=None,
+    on_step=None,
+    give_up: int | None = None,
+) -> dict:
     """Reset ``env`` with ``seed``, roll the expert out until success or truncation.
 
     ``on_reset(obs, info)`` is called after the reset and ``on_step(obs, action, info)`` after
@@ -230,4 +253,9 @@ def run_expert_episode(env, seed: int, expert_seed: int | None = None, options: 
         if terminated or truncated or (give_up is not None and done_for >= give_up):
             success = bool(info["success"])
             break
-    return {"success": success, "steps": steps, "task": info["task"], "instruction": info["instruction"]}
+    return {
+        "success": success,
+        "steps": steps,
+        "task": info["task"],
+        "instruction": info["instruction"],
+    }

@@ -10,6 +10,7 @@ and the last gripper action (1).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,6 +22,8 @@ ARM_FORCES = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
 FINGER_FORCE = 40.0
 FINGER_OPEN = 0.04  # per finger, metres
 ROBOT_OBS_DIM = 15
+LINK_RGBA = (0.92, 0.92, 0.92, 1.0)
+HAND_RGBA = (0.25, 0.25, 0.28, 1.0)
 
 
 @dataclass
@@ -48,6 +51,31 @@ class PandaConfig:
     )
 
 
+def panda_urdf(data_path: str, simple_visuals: bool = True) -> str:
+    """Path of the Panda URDF from ``pybullet_data``; with ``simple_visuals`` a copy (in the temp
+    folder) that draws the collision meshes (~3.5k triangles instead of ~100k): TinyRenderer time
+    is dominated by the Panda's meshes, and at 64-96 px the detail is not visible anyway."""
+    import hashlib
+    import tempfile
+
+    src = os.path.join(data_path, "franka_panda", "panda.urdf")
+    if not simple_visuals:
+        return src
+    meshes = os.path.join(data_path, "franka_panda", "meshes", "collision")
+    text = open(src).read()
+    text = text.replace("package://meshes/visual/", meshes + "/").replace(
+        "package://meshes/collision/", meshes + "/"
+    )
+    digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+    dst = os.path.join(tempfile.gettempdir(), f"videoworld_panda_{digest}.urdf")
+    if not os.path.isfile(dst):
+        tmp = f"{dst}.{os.getpid()}.partial"
+        with open(tmp, "w") as f:
+            f.write(text)
+        os.replace(tmp, dst)
+    return dst
+
+
 class Panda:
     """A Franka Panda in a PyBullet client, driven by TCP pose targets (CALVIN's robot).
 
@@ -65,6 +93,8 @@ class Panda:
         self.gripper_action = 1.0
         for j in FINGER_JOINTS:
             p.changeDynamics(self.body, j, lateralFriction=1.0)
+        for link in range(-1, p.getNumJoints(self.body)):  # white arm, dark hand (easy to see)
+            p.changeVisualShape(self.body, link, rgbaColor=LINK_RGBA if link < 8 else HAND_RGBA)
         self._ll = list(self.cfg.lower) + [0.0, 0.0]
         self._ul = list(self.cfg.upper) + [FINGER_OPEN, FINGER_OPEN]
         self._jr = [u - lo for u, lo in zip(self._ul, self._ll)]
@@ -93,9 +123,16 @@ class Panda:
         # the base joint's rest angle faces the target, so the null space never folds the arm
         rest[0] = float((np.arctan2(dy, dx) - self.cfg.base_yaw + np.pi) % (2 * np.pi) - np.pi)
         q = self.p.calculateInverseKinematics(
-            self.body, TCP_LINK, list(pos), list(orn),
-            lowerLimits=self._ll, upperLimits=self._ul, jointRanges=self._jr,
-            restPoses=rest, maxNumIterations=self.cfg.ik_iterations, residualThreshold=1e-4,
+            self.body,
+            TCP_LINK,
+            list(pos),
+            list(orn),
+            lowerLimits=self._ll,
+            upperLimits=self._ul,
+            jointRanges=self._jr,
+            restPoses=rest,
+            maxNumIterations=self.cfg.ik_iterations,
+            residualThreshold=1e-4,
         )
         return np.clip(np.asarray(q[:7]), self.cfg.lower, self.cfg.upper)
 
@@ -103,13 +140,20 @@ class Panda:
         """Set position targets: ``arm`` (7 joints) and the binary gripper (-1 close, +1 open)."""
         p = self.p
         p.setJointMotorControlArray(
-            self.body, ARM_JOINTS, p.POSITION_CONTROL, targetPositions=list(map(float, arm)),
-            forces=ARM_FORCES, positionGains=[self.cfg.position_gain] * 7,
+            self.body,
+            ARM_JOINTS,
+            p.POSITION_CONTROL,
+            targetPositions=list(map(float, arm)),
+            forces=ARM_FORCES,
+            positionGains=[self.cfg.position_gain] * 7,
         )
         self.gripper_action = 1.0 if gripper_action > 0 else -1.0
         width = FINGER_OPEN if self.gripper_action > 0 else 0.0
         p.setJointMotorControlArray(
-            self.body, FINGER_JOINTS, p.POSITION_CONTROL, targetPositions=[width, width],
+            self.body,
+            FINGER_JOINTS,
+            p.POSITION_CONTROL,
+            targetPositions=[width, width],
             forces=[FINGER_FORCE, FINGER_FORCE],
         )
 

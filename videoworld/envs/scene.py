@@ -23,7 +23,11 @@ TABLE_Z = 0.44
 SCENE_OBS_DIM = 24
 BLOCKS = ("red", "blue", "pink")
 BLOCK_HALF = {"red": (0.028, 0.02, 0.02), "blue": (0.02, 0.02, 0.02), "pink": (0.04, 0.02, 0.02)}
-BLOCK_RGBA = {"red": (0.85, 0.12, 0.10, 1), "blue": (0.12, 0.28, 0.85, 1), "pink": (0.95, 0.45, 0.75, 1)}
+BLOCK_RGBA = {
+    "red": (0.85, 0.12, 0.10, 1),
+    "blue": (0.12, 0.28, 0.85, 1),
+    "pink": (0.95, 0.45, 0.75, 1),
+}
 JOINT_RANGE = {"slide_door": 0.30, "drawer": 0.22, "button": 0.02, "switch": 0.088}
 OFF_RGBA = (0.95, 0.95, 0.95, 1)
 BULB_ON_RGBA = (1.0, 0.85, 0.1, 1)
@@ -84,8 +88,10 @@ class TabletopScene:
     compares (joint positions, light states, block poses and the surfaces they rest on).
     """
 
-    def __init__(self, image_size: int = 64, gripper_camera_size: int = 0) -> None:
-        from .robot import Panda
+    def __init__(
+        self, image_size: int = 64, gripper_camera_size: int = 0, simple_visuals: bool = True
+    ) -> None:
+        from .robot import Panda, panda_urdf
 
         pb = import_pybullet()
         import pybullet_data
@@ -99,9 +105,13 @@ class TabletopScene:
         p = _Client(pb, self.p)
         self.client = p
         floor = p.createCollisionShape(pb.GEOM_BOX, halfExtents=(1.5, 1.5, 0.01))
-        floor_vis = p.createVisualShape(pb.GEOM_BOX, halfExtents=(1.5, 1.5, 0.01), rgbaColor=(0.55, 0.55, 0.58, 1))
+        floor_vis = p.createVisualShape(
+            pb.GEOM_BOX, halfExtents=(1.5, 1.5, 0.01), rgbaColor=(0.55, 0.55, 0.58, 1)
+        )
         p.createMultiBody(0, floor, floor_vis, (0, 0, -0.01))
-        ped = p.createVisualShape(pb.GEOM_BOX, halfExtents=(0.1, 0.1, 0.22), rgbaColor=(0.3, 0.3, 0.32, 1))
+        ped = p.createVisualShape(
+            pb.GEOM_BOX, halfExtents=(0.1, 0.1, 0.22), rgbaColor=(0.3, 0.3, 0.32, 1)
+        )
         ped_col = p.createCollisionShape(pb.GEOM_BOX, halfExtents=(0.1, 0.1, 0.22))
         p.createMultiBody(0, ped_col, ped, (0.0, -0.52, 0.22))
         self.desk = p.loadURDF(str(ASSETS / "desk.urdf"), (0, 0, 0), useFixedBase=True)
@@ -113,15 +123,19 @@ class TabletopScene:
             if info[2] == pb.JOINT_PRISMATIC:
                 self.joint[info[1].decode().removesuffix("_joint")] = j
         for name in ("slide_door", "drawer", "switch"):  # friction motors: stay where left
-            p.setJointMotorControl2(self.desk, self.joint[name], pb.VELOCITY_CONTROL, targetVelocity=0, force=8.0)
+            p.setJointMotorControl2(
+                self.desk, self.joint[name], pb.VELOCITY_CONTROL, targetVelocity=0, force=8.0
+            )
         self.blocks = {}
         for name in BLOCKS:
             col = p.createCollisionShape(pb.GEOM_BOX, halfExtents=BLOCK_HALF[name])
-            vis = p.createVisualShape(pb.GEOM_BOX, halfExtents=BLOCK_HALF[name], rgbaColor=BLOCK_RGBA[name])
+            vis = p.createVisualShape(
+                pb.GEOM_BOX, halfExtents=BLOCK_HALF[name], rgbaColor=BLOCK_RGBA[name]
+            )
             body = p.createMultiBody(1.0, col, vis, (0, 0, 1))
             p.changeDynamics(body, -1, lateralFriction=0.7)
             self.blocks[name] = body
-        self.robot = Panda(p, os.path.join(pybullet_data.getDataPath(), "franka_panda/panda.urdf"))
+        self.robot = Panda(p, panda_urdf(pybullet_data.getDataPath(), simple_visuals))
         self.led_on = False
         self.bulb_on = False
         self.button_armed = True
@@ -135,7 +149,9 @@ class TabletopScene:
         """Teleport articulation ``name`` (slide_door, drawer, button, switch) to ``q`` metres."""
         if name not in self.joint:
             raise KeyError(f"unknown articulation {name!r}: use one of {sorted(self.joint)}")
-        self.client.resetJointState(self.desk, self.joint[name], float(np.clip(q, 0.0, JOINT_RANGE[name])))
+        self.client.resetJointState(
+            self.desk, self.joint[name], float(np.clip(q, 0.0, JOINT_RANGE[name]))
+        )
         self._update_lights()
 
     def set_led(self, on: bool) -> None:
@@ -154,7 +170,9 @@ class TabletopScene:
         return np.asarray(pos), np.asarray(self.client.getEulerFromQuaternion(orn))
 
     def link_pos(self, link: str) -> np.ndarray:
-        return np.asarray(self.client.getLinkState(self.desk, self.link[link], computeForwardKinematics=True)[4])
+        return np.asarray(
+            self.client.getLinkState(self.desk, self.link[link], computeForwardKinematics=True)[4]
+        )
 
     def block_surfaces(self, name: str) -> frozenset:
         """The (body, link) pairs of the scene a block rests on or touches (robot excluded)."""
@@ -185,7 +203,9 @@ class TabletopScene:
         """Advance ``n`` physics steps (240 Hz), with the button spring and the light logic."""
         c = self.client
         button = self.joint["button"]
-        c.setJointMotorControl2(self.desk, button, self.pb.POSITION_CONTROL, targetPosition=0.0, force=6.0)
+        c.setJointMotorControl2(
+            self.desk, button, self.pb.POSITION_CONTROL, targetPosition=0.0, force=6.0
+        )
         for _ in range(n):
             c.stepSimulation()
             travel = c.getJointState(self.desk, button)[0] / JOINT_RANGE["button"]
@@ -198,7 +218,10 @@ class TabletopScene:
 
     def _update_lights(self) -> None:
         self.bulb_on = self.joint_pos("switch") > 0.5 * JOINT_RANGE["switch"]
-        for link, on, rgba in (("lightbulb", self.bulb_on, BULB_ON_RGBA), ("led", self.led_on, LED_ON_RGBA)):
+        for link, on, rgba in (
+            ("lightbulb", self.bulb_on, BULB_ON_RGBA),
+            ("led", self.led_on, LED_ON_RGBA),
+        ):
             color = rgba if on else OFF_RGBA
             if self._colors.get(link) != color:
                 self.client.changeVisualShape(self.desk, self.link[link], rgbaColor=color)
@@ -222,7 +245,12 @@ class TabletopScene:
     def _render(self, view, fov: float, size: int) -> np.ndarray:
         proj = self.client.computeProjectionMatrixFOV(fov, 1.0, 0.01, 10.0)
         _, _, rgba, _, _ = self.client.getCameraImage(
-            size, size, view, proj, shadow=0, renderer=self.pb.ER_TINY_RENDERER,
+            size,
+            size,
+            view,
+            proj,
+            shadow=0,
+            renderer=self.pb.ER_TINY_RENDERER,
             flags=self.pb.ER_NO_SEGMENTATION_MASK,
         )
         return np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[:, :, :3].copy()

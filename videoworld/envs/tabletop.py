@@ -71,6 +71,13 @@ class TabletopEnv(gym.Env):
         action_mode: "relative" (CALVIN's scaled deltas) or "absolute" (TCP target pose).
         max_episode_steps: truncation limit (CALVIN: 360).
         instruction_split: draw instructions from the "train" or the "heldout" phrasings.
+        simple_visuals: draw the Panda with its collision meshes (about 4x faster rendering;
+            physics are the same either way).
+
+    ``reset(seed=..., options=...)`` accepts ``options={"task": name}`` (this episode's task) and
+    ``options={"state": dict}`` (an initial scene as made by
+    :func:`~videoworld.envs.tasks.sample_initial_state`). ``info`` holds the task, its
+    instruction, ``success`` and the step count; the reward is 1.0 on the success step.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -85,6 +92,7 @@ class TabletopEnv(gym.Env):
         action_mode: str = "relative",
         max_episode_steps: int = MAX_EPISODE_STEPS,
         instruction_split: str = "train",
+        simple_visuals: bool = True,
     ) -> None:
         if task is not None:
             get_task(task)
@@ -103,6 +111,7 @@ class TabletopEnv(gym.Env):
         self.action_mode = action_mode
         self.max_episode_steps = int(max_episode_steps)
         self.instruction_split = instruction_split
+        self.simple_visuals = bool(simple_visuals)
         obs = {}
         if "static" in self.cameras:
             obs["rgb_static"] = spaces.Box(0, 255, (self.image_size, self.image_size, 3), np.uint8)
@@ -134,7 +143,9 @@ class TabletopEnv(gym.Env):
         if self.scene is None:
             from .scene import TabletopScene
 
-            self.scene = TabletopScene(self.image_size, self.gripper_image_size)
+            self.scene = TabletopScene(
+                self.image_size, self.gripper_image_size, self.simple_visuals
+            )
             self._pristine = self.scene.client.saveState()
         options = options or {}
         rng = self.np_random
@@ -227,4 +238,9 @@ class TabletopEnv(gym.Env):
         return obs
 
     def _info(self, success: bool) -> dict:
-        return {"task": self.task, "instruction": self.instruction, "success": bool(success), "step": self.steps}
+        return {
+            "task": self.task,
+            "instruction": self.instruction,
+            "success": bool(success),
+            "step": self.steps,
+        }

@@ -42,7 +42,9 @@ class Task:
 def _push_check(color: str, sign: float) -> Callable[[dict, dict], bool]:
     def check(start: dict, now: dict) -> bool:
         moved = sign * (now["blocks"][color][0] - start["blocks"][color][0])
-        same_surface = bool(start["surfaces"][color]) and start["surfaces"][color] == now["surfaces"][color]
+        same_surface = (
+            bool(start["surfaces"][color]) and start["surfaces"][color] == now["surfaces"][color]
+        )
         return moved > PUSH_DISTANCE and same_surface
 
     return check
@@ -67,32 +69,53 @@ def _build() -> dict[str, Task]:
     for color in BLOCKS:
         for side, sign, adverb in (("left", -1.0, "leftwards"), ("right", 1.0, "rightwards")):
             tasks[f"push_{color}_block_{side}"] = Task(
-                f"push_{color}_block_{side}", "push", _push_check(color, sign),
-                (f"push the {color} block to the {side}", f"push the {color} block {side}",
-                 f"move the {color} block to the {side} by pushing it"),
-                (f"slide the {color} block {adverb}", f"nudge the {color} block towards the {side}"),
+                f"push_{color}_block_{side}",
+                "push",
+                _push_check(color, sign),
+                (
+                    f"push the {color} block to the {side}",
+                    f"push the {color} block {side}",
+                    f"move the {color} block to the {side} by pushing it",
+                ),
+                (
+                    f"slide the {color} block {adverb}",
+                    f"nudge the {color} block towards the {side}",
+                ),
             )
     tasks["open_drawer"] = Task(
-        "open_drawer", "open_close", _drawer_check(1.0),
+        "open_drawer",
+        "open_close",
+        _drawer_check(1.0),
         ("open the drawer", "pull the drawer open", "pull the handle to open the drawer"),
         ("slide the drawer out", "grab the drawer handle and open it"),
     )
     tasks["close_drawer"] = Task(
-        "close_drawer", "open_close", _drawer_check(-1.0),
+        "close_drawer",
+        "open_close",
+        _drawer_check(-1.0),
         ("close the drawer", "push the drawer closed", "push the drawer in"),
         ("slide the drawer shut", "shut the drawer"),
     )
-    for light, thing, colour, device in (("lightbulb", "lightbulb", "yellow", "switch"),
-                                         ("led", "led", "green", "button")):
+    for light, thing, colour, device in (
+        ("lightbulb", "lightbulb", "yellow", "switch"),
+        ("led", "led", "green", "button"),
+    ):
         for state, on in (("on", True), ("off", False)):
             direction = ("up" if on else "down") if device == "switch" else ""
             act = f"move the switch {direction}" if device == "switch" else "press the button"
             tasks[f"turn_{state}_{light}"] = Task(
-                f"turn_{state}_{light}", "turn_on_off", _light_check(light, on),
-                (f"turn {state} the {thing}", f"{act} to turn {state} the {thing}",
-                 f"switch {state} the {colour} light"),
-                (f"make the {colour} light go {'bright' if on else 'dark'}",
-                 f"{'light up' if on else 'put out'} the {thing} using the {device}"),
+                f"turn_{state}_{light}",
+                "turn_on_off",
+                _light_check(light, on),
+                (
+                    f"turn {state} the {thing}",
+                    f"{act} to turn {state} the {thing}",
+                    f"switch {state} the {colour} light",
+                ),
+                (
+                    f"make the {colour} light go {'bright' if on else 'dark'}",
+                    f"{'light up' if on else 'put out'} the {thing} using the {device}",
+                ),
             )
     return tasks
 
@@ -141,7 +164,11 @@ def sample_blocks(task: str, rng: np.random.Generator, max_tries: int = 1000) ->
             lo, hi = (x0, x1 - 0.14) if sign > 0 else (x0 + 0.14, x1)
             pos[color][0] = rng.uniform(lo, hi)
         names = list(BLOCKS)
-        if any(np.linalg.norm(pos[a] - pos[b]) < MIN_BLOCK_GAP for i, a in enumerate(names) for b in names[i + 1:]):
+        if any(
+            np.linalg.norm(pos[a] - pos[b]) < MIN_BLOCK_GAP
+            for i, a in enumerate(names)
+            for b in names[i + 1 :]
+        ):
             continue
         if target is not None:
             c = pos[color]

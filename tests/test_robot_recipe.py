@@ -1,0 +1,76 @@
+"""The robot recipe writes a tiny clip + episode shard set that reads back, and resumes."""
+
+from __future__ import annotations
+
+import tarfile
+
+import numpy as np
+
+from data_recipes.robot_demos import RobotDemosConfig, generate, main
+from data_recipes.robot_samples import untile
+from videoworld.data.shards import decode_member, list_shards, read_manifest
+
+
+def _samples(split_dir):
+    out = {}
+    for shard in list_shards(split_dir):
+        with tarfile.open(shard) as tar:
+            for m in tar.getmembers():
+                key, name = m.name.split(".", 1)
+                out.setdefault(key, {})[name] = decode_member(name, tar.extractfile(m).read())
+    return out
+
+
+def test_recipe_writes_clips_and_episodes(tmp_path):
+    cfg = RobotDemosConfig(
+        out=str(tmp_path),
+        train_episodes=2,
+        val_episodes=1,
+        episodes_per_shard=1,
+        image_size=16,
+        H=3,
+        frame_stride=2,
+        clip_every=5,
+        workers=1,
+        tasks=("turn_on_led", "turn_off_lightbulb"),
+    )
+    summary = generate(cfg, progress=False)
+    assert summary["shards_written"] == 3 and summary["successes"] == 3
+    for split, n_eps in (("train", 2), ("val", 1)):
+        m = read_manifest(tmp_path / "frames" / split)
+        assert m["complete"] and m["H"] == 3 and m["shapes"]["frames.png"] == [16, 64, 3]
+        clips = _samples(tmp_path / "frames" / split)
+        assert len(clips) == m["num_samples"] > 0
+        key, clip = sorted(clips.items())[0]
+        meta = clip["meta.json"]
+        assert key == f"e{meta['episode']:06d}_t{meta['step']:04d}"
+        assert clip["frames.png"].shape == (16, 64, 3) and clip["frames.png"].dtype == np.uint8
+        assert untile(clip["frames.png"]).shape == (4, 16, 16, 3)
+        assert np.asarray(meta["actions"]).shape == (6, 7)  # H * stride relative actions
+        assert np.asarray(meta["robot_obs"]).shape == (4, 15) and np.asarray(
+            meta["scene_obs"]
+        ).shape == (4, 24)
+        assert meta["success"] and meta["task"] in cfg.tasks and meta["instruction"]
+        episodes = _samples(tmp_path / "episodes" / split)
+        assert len(episodes) == n_eps
+        ep = episodes[f"e{meta['episode']:06d}"]
+        t = ep["meta.json"]["num_steps"]
+        assert ep["frames.png"].shape == (16, 16 * (t + 1), 3) and ep["actions.npy"].shape == (t, 7)
+        assert ep["robot_obs.npy"].shape == (t + 1, 15) and ep["scene_obs.npy"].shape == (t + 1, 24)
+        # the clip is a window of the episode
+        s = meta["step"]
+        np.testing.assert_array_equal(
+            clip["frames.png"][:, :16], ep["frames.png"][:, 16 * s : 16 * (s + 1)]
+        )
+        np.testing.assert_allclose(meta["actions"], ep["actions.npy"][s : s + 6], atol=1e-5)
+    assert read_manifest(tmp_path / "frames" / "val")["num_shards"] == 1
+    # a second run finds everything complete
+    assert generate(cfg, progress=False)["shards_written"] == 0
+
+
+def test_recipe_cli_help(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0 and "--frame-stride" in capsys.readouterr().out
