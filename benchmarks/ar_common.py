@@ -45,7 +45,9 @@ def timeit(fn, repeats: int, warmup: int = 2) -> list[float]:
     return out
 
 
-def matmul_peak(dtype: torch.dtype = torch.bfloat16, sizes=(512, 1024, 2048), seconds: float = 1.0) -> float:
+def matmul_peak(
+    dtype: torch.dtype = torch.bfloat16, sizes=(512, 1024, 2048), seconds: float = 1.0
+) -> float:
     """Best measured FLOP/s of a square matmul in ``dtype`` over ``sizes``."""
     best = 0.0
     for n in sizes:

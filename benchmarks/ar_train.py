@@ -23,7 +23,9 @@ def train_flops(module, batch_size: int) -> float:
     attention = cfg.n_layers * 2 * t * t * cfg.d_model  # causal QK^T and AV
     head = 0
     for kind, pos in module.target_pos.items():
-        lo, hi = module.vocab.range(kind) if module.hparams.constrained_loss else (0, module.vocab.size)
+        lo, hi = (
+            module.vocab.range(kind) if module.hparams.constrained_loss else (0, module.vocab.size)
+        )
         head += 2 * cfg.d_model * (hi - lo) * len(pos)
     return 3 * batch_size * (trunk + attention + head)
 
@@ -81,16 +83,22 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=0, help="0 = the config's")
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--clip", type=float, default=1.0)
+    parser.add_argument("--threads", type=int, default=0, help="0 = torch's default")
+    parser.add_argument("--no-lightning", action="store_true", help="skip the Lightning comparison")
     args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
 
     torch.manual_seed(0)
     module, data = module_from_config(args.config)
     bs = args.batch_size or int(data.get("batch_size", 32))
     batch = random_batch(module, bs)
     tokens = bs * (module.layout.seq_len - 1)
-    print(f"config {args.config}: d={module.net.cfg.d_model} L={module.net.cfg.n_layers} "
-          f"params {module.net.num_params() / 1e6:.2f}M (+{(module.net.num_params(True) - module.net.num_params()) / 1e6:.2f}M "
-          f"embeddings), vocab {module.vocab.size}, seq {module.layout.seq_len}, batch {bs}, threads {torch.get_num_threads()}")
+    print(
+        f"config {args.config}: d={module.net.cfg.d_model} L={module.net.cfg.n_layers} "
+        f"params {module.net.num_params() / 1e6:.2f}M (+{(module.net.num_params(True) - module.net.num_params()) / 1e6:.2f}M "
+        f"embeddings), vocab {module.vocab.size}, seq {module.layout.seq_len}, batch {bs}, threads {torch.get_num_threads()}"
+    )
     peak = matmul_peak(torch.bfloat16)
     peak32 = matmul_peak(torch.float32)
     print(f"matmul peak: bf16 {peak / 1e9:.1f} GFLOP/s, fp32 {peak32 / 1e9:.1f} GFLOP/s")
@@ -98,14 +106,20 @@ def main() -> None:
     plain = timeit(plain_step_fn(module, batch, args.clip), args.steps, warmup=3)
     p_med = statistics.median(plain)
     flops = train_flops(module, bs)
-    print(f"plain loop: {p_med * 1e3:.1f} ms/step (median of {args.steps}), {tokens / p_med:,.0f} tokens/s, "
-          f"{flops / p_med / 1e9:.1f} GFLOP/s = {100 * flops / p_med / peak:.1f}% of bf16 peak "
-          f"(model FLOPs {flops / 1e9:.2f} G/step)")
+    print(
+        f"plain loop: {p_med * 1e3:.1f} ms/step (median of {args.steps}), {tokens / p_med:,.0f} tokens/s, "
+        f"{flops / p_med / 1e9:.1f} GFLOP/s = {100 * flops / p_med / peak:.1f}% of bf16 peak "
+        f"(model FLOPs {flops / 1e9:.2f} G/step)"
+    )
 
+    if args.no_lightning:
+        return
     light = lightning_step_times(module, batch, args.steps + 3, args.clip)[3:]
     l_med = statistics.median(light)
-    print(f"LightningModule: {l_med * 1e3:.1f} ms/step (median of {len(light)}), "
-          f"{tokens / l_med:,.0f} tokens/s; Lightning / plain = {l_med / p_med:.3f}x")
+    print(
+        f"LightningModule: {l_med * 1e3:.1f} ms/step (median of {len(light)}), "
+        f"{tokens / l_med:,.0f} tokens/s; Lightning / plain = {l_med / p_med:.3f}x"
+    )
 
 
 if __name__ == "__main__":

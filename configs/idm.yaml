@@ -5,7 +5,7 @@ seed_everything: 0
 trainer:
   accelerator: cpu
   precision: 32-true
-  max_steps: 1500
+  max_steps: 1000
   check_val_every_n_epoch: null
   val_check_interval: 250
   log_every_n_steps: 20
@@ -25,13 +25,14 @@ model:
   init_args:
     domain: go
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
-    fsq_levels: [8, 8, 8, 5, 5, 5]
+    fsq_levels: [8, 5, 5, 5]  # fallback only: the LDM checkpoint's levels win
     board_size: 9
     stack_current: true      # x_t stacked before x_{t+1}: 6 input channels
+    coord_channels: false    # CoordConv maps (not in the paper; no gain measured at 200 steps)
     input_size: 64           # frames resized for the CPU (a 9x9 board needs ~7 px per point)
     width: 512
     hidden: 512
-    lr: 1.0e-4
+    lr: 1.0e-3               # the paper: 1e-4 for 1M steps; the CPU budget is ~1k steps
     weight_decay: 0.01
 data:
   class_path: videoworld.idm.data.IDMData

@@ -14,6 +14,15 @@ from videoworld.idm.reader import UNREADABLE, move_from_grids
 LEVELS = [8, 8, 8, 5, 5, 5]
 
 
+@pytest.fixture(autouse=True)
+def one_thread():
+    """One intra-op thread: on a shared 2-core machine, two threads contend and run ~10x slower."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def n_params(module: torch.nn.Module) -> int:
     return sum(p.numel() for p in module.parameters())
 
@@ -72,7 +81,7 @@ def test_code_table_matches_vector_quantize_pytorch_fsq():
 
 def test_missing_ldm_checkpoint_says_what_to_run(tmp_path):
     with pytest.raises(FileNotFoundError, match="make ldm"):
-        IDMModule(ldm_ckpt=tmp_path / "nope.ckpt")
+        IDMModule(ldm_ckpt=tmp_path / "nope.ckpt", hidden=32).setup("fit")
 
 
 def test_reader_move_from_grids():
@@ -102,3 +111,25 @@ def test_labels_from_meta():
         move_label({"ply": 3})
     acts = action_label({"actions": [[0.1, 0, 0, 0, 0, 0, -1.0], [0] * 7]})
     assert acts.shape == (7,) and acts[6] == -1.0
+
+
+def test_code_table_comes_from_the_ldm_checkpoint(tmp_path):
+    import lightning as L
+
+    from videoworld.idm.module import load_idm
+    from videoworld.ldm.module import LDMModule
+
+    ldm = LDMModule(H=2, image_size=32, levels=[8, 5, 5, 5])
+    trainer = L.Trainer(logger=False, enable_checkpointing=False, accelerator="cpu")
+    trainer.strategy.connect(ldm)
+    trainer.save_checkpoint(tmp_path / "ldm.ckpt")
+    idm = IDMModule(ldm_ckpt=tmp_path / "ldm.ckpt", fsq_levels=LEVELS, hidden=32)
+    idm.setup("fit")
+    assert idm.hparams.fsq_levels == [8, 5, 5, 5]  # the LDM's levels win over the config's
+    ids = torch.randint(0, 1000, (3, 2))
+    torch.testing.assert_close(idm.codes_of(ids), ldm.ids_to_codes(ids))
+    # the IDM checkpoint carries the table: loading needs no LDM
+    trainer.strategy.connect(idm)
+    trainer.save_checkpoint(tmp_path / "idm.ckpt")
+    (tmp_path / "ldm.ckpt").unlink()
+    torch.testing.assert_close(load_idm(tmp_path / "idm.ckpt").codes_of(ids), idm.codes_of(ids))

@@ -24,14 +24,24 @@ SPLITS = {"train": (0, 6), "val": (100, 2), "test": (200, 1)}  # first game id, 
 PLIES = 4  # clips per game; one shard per game
 
 
+@pytest.fixture(autouse=True)
+def one_thread():
+    """One intra-op thread: on a shared 2-core machine, two threads contend and run ~10x slower."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _go_clip(rng: np.random.Generator) -> tuple[np.ndarray, int]:
     board = np.full((SIZE, SIZE, 3), (200, 160, 90), np.uint8)
     frames, labels = [], []
     for k in range(1 + H):
         if k:
             r, c = rng.integers(0, BOARD, size=2)
-            board[2 + r * CELL: 2 + r * CELL + CELL, 2 + c * CELL: 2 + c * CELL + CELL] = (
-                (20, 20, 20) if k % 2 else (235, 235, 235))
+            board[2 + r * CELL : 2 + r * CELL + CELL, 2 + c * CELL : 2 + c * CELL + CELL] = (
+                (20, 20, 20) if k % 2 else (235, 235, 235)
+            )
             labels.append(int(r * BOARD + c))
         frames.append(board.copy())
     return np.concatenate(frames, axis=1), labels[0]
@@ -46,11 +56,24 @@ def write_toy_go(root: Path, seed: int = 0) -> Path:
             game = first + s
             clips = [_go_clip(rng) for _ in range(PLIES)]
             keys = [f"g{game:06d}_p{p:03d}" for p in range(PLIES)]
-            frames.write(s, [{"__key__": k, "frames.png": f,
-                              "meta.json": {"game_id": game, "ply": p, "move": m}}
-                             for p, (k, (f, m)) in enumerate(zip(keys, clips))])
-            codes.write(s, [{"__key__": k, "codes.npy": rng.integers(0, 64000, H).astype(np.int16)}
-                            for k in keys])
+            frames.write(
+                s,
+                [
+                    {
+                        "__key__": k,
+                        "frames.png": f,
+                        "meta.json": {"game_id": game, "ply": p, "move": m},
+                    }
+                    for p, (k, (f, m)) in enumerate(zip(keys, clips))
+                ],
+            )
+            codes.write(
+                s,
+                [
+                    {"__key__": k, "codes.npy": rng.integers(0, 1000, H).astype(np.int16)}
+                    for k in keys
+                ],
+            )
         frames.finish(source="toy", H=H, image_size=SIZE)
         codes.finish(source="toy", H=H)
     return root
@@ -64,12 +87,21 @@ def write_toy_robot(root: Path) -> Path:
         keys = [f"e{3 if split == 'val' else 1:06d}_t{t:04d}" for t in range(4)]
         acts = rng.uniform(-1, 1, (4, H, 7)).round(3)
         acts[..., 6] = np.sign(acts[..., 6])
-        frames.write(0, [{"__key__": k, "frames.png": rng.integers(0, 256, (SIZE, (1 + H) * SIZE, 3),
-                                                                    dtype=np.uint8),
-                          "meta.json": {"actions": a.tolist(), "episode": 1}}
-                         for k, a in zip(keys, acts)])
-        codes.write(0, [{"__key__": k, "codes.npy": rng.integers(0, 64000, H).astype(np.int16)}
-                        for k in keys])
+        frames.write(
+            0,
+            [
+                {
+                    "__key__": k,
+                    "frames.png": rng.integers(0, 256, (SIZE, (1 + H) * SIZE, 3), dtype=np.uint8),
+                    "meta.json": {"actions": a.tolist(), "episode": 1},
+                }
+                for k, a in zip(keys, acts)
+            ],
+        )
+        codes.write(
+            0,
+            [{"__key__": k, "codes.npy": rng.integers(0, 1000, H).astype(np.int16)} for k in keys],
+        )
         frames.finish(source="toy", H=H, image_size=SIZE)
         codes.finish(source="toy", H=H)
     return root
@@ -81,8 +113,11 @@ def idm_root(tmp_path_factory) -> Path:
 
 
 def _groups(dm: IDMData, split: str) -> set[str]:
-    return {group_of(k) for p in sorted(dm.split_dir("frames", split).glob("*.tar"))
-            for k in shard_keys(p)}
+    return {
+        group_of(k)
+        for p in sorted(dm.split_dir("frames", split).glob("*.tar"))
+        for k in shard_keys(p)
+    }
 
 
 def test_labelled_groups_depend_only_on_seed_and_groups():
@@ -154,7 +189,7 @@ def test_smoke_config_overfits_one_batch(idm_root, tmp_path, monkeypatch):
     assert idm.predict_move(frames, torch.zeros(1, H, dtype=torch.long), frames).shape == (1, 82)
 
 
-@pytest.mark.parametrize("tier", ["smoke/idm.yaml", "idm.yaml", "paper/idm.yaml"])
+@pytest.mark.parametrize("tier", ["smoke/idm.yaml", "idm.yaml", "paper/idm.yaml", "robot/idm.yaml"])
 def test_every_idm_config_builds(tier, idm_root):
     from videoworld.idm.module import IDMModule
 
@@ -165,3 +200,33 @@ def test_every_idm_config_builds(tier, idm_root):
     data_args = {**cfg["data"]["init_args"], "data_dir": idm_root / "go"}
     assert cfg["data"]["class_path"] == "videoworld.idm.data.IDMData"
     IDMData(**data_args)
+
+
+def test_label_curve_writes_png(idm_root, tmp_path, monkeypatch):
+    from videoworld.idm.label_curve import main
+
+    monkeypatch.setenv("VW_DATA", str(idm_root))
+    out = tmp_path / "curve"
+    assert (
+        main(
+            [
+                "--config",
+                "configs/smoke/idm.yaml",
+                "--fractions",
+                "0.2",
+                "1.0",
+                "--out",
+                str(out),
+                "--model.init_args.ldm_ckpt",
+                "null",
+                "--trainer.max_steps",
+                "2",
+                "--trainer.val_check_interval",
+                "2",
+            ]
+        )
+        == 0
+    )
+    curve = json.loads((out / "label_curve.json").read_text())
+    assert [p["labelled_samples"] for p in curve["points"]] == [2 * PLIES, 6 * PLIES]
+    assert (out / "label_curve.png").stat().st_size > 0

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 import yaml
-
 from conftest import TINY_H, TINY_SIZE, repo_root
+
 from videoworld.tokenizer.data import TokenizerData, flatten_clips
 from videoworld.tokenizer.model import FrameTokenizer, TokenizerConfig
 from videoworld.tokenizer.module import TokenizerModule
@@ -17,9 +17,21 @@ TINY = dict(image_size=32, grid=8, levels=[8, 5, 5, 5], channels=8, channel_mult
             norm_groups=4)  # fmt: skip
 
 
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Tiny models: threads only add overhead (and stall on a shared machine)."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+TOY = dict(image_size=TINY_SIZE, grid=4, board_reader=None)  # 32 px toy clips, not Go renders
+
+
 def smoke_model_args() -> dict:
     cfg = yaml.safe_load((repo_root() / "configs/smoke/tokenizer.yaml").read_text())
-    return {**cfg["model"]["init_args"], "board_reader": None}
+    return {**cfg["model"]["init_args"], **TOY}
 
 
 def test_shapes_and_api():
@@ -102,20 +114,22 @@ def test_flatten_clips_keeps_keys_in_frame_order():
 
 
 def test_smoke_config_overfits_one_batch(frames_root):
-    """The smoke model on one batch of toy clips: the L1 loss must fall by >= 10x in 150 steps."""
+    """The smoke model on one batch of toy clips: the L1 loss must fall by >= 10x in 250 steps
+    at the smoke config's learning rate (measured: 14x and 17x with seeds 0 and 1)."""
     torch.manual_seed(0)
-    module = TokenizerModule(**smoke_model_args())
+    args = smoke_model_args()
+    module = TokenizerModule(**args)
     dm = TokenizerData(data_dir=frames_root / "go", batch_size=2, shuffle_buffer=0)
     x = next(iter(dm.train_dataloader()))["frames"].float() / 255 * 2 - 1
-    opt = torch.optim.AdamW(module.parameters(), lr=3e-3)
+    opt = torch.optim.AdamW(module.parameters(), lr=args["lr"])
     losses = []
-    for _ in range(150):
+    for _ in range(250):
         rec, _, _ = module.net(x)
         loss = module._recon(rec, x)
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(loss.item())
     assert losses[0] / min(losses[-10:]) >= 10, (losses[0], losses[-10:])
 
 
@@ -149,3 +163,32 @@ def test_missing_reader_is_skipped_with_a_warning():
     with pytest.warns(UserWarning, match="board reader"):
         assert load_reader("videoworld.no_such_module:read_board") is None
     assert BoardAgreement(None).result() is None
+
+
+def test_go_symmetry_augmentation_keeps_boards_readable(tmp_path):
+    """Rendered Go clips through ``go_symmetry``: every frame reads as a symmetry of a board of
+    the data, and not all of them are the identity."""
+    render = pytest.importorskip("videoworld.go.render")
+    from einops import rearrange
+
+    from videoworld.data import ShardSetWriter
+
+    rng = np.random.default_rng(0)
+    renderer = render.get_renderer(64, 9)
+    grids = rng.integers(0, 3, size=(2, 2, 3, 9, 9))  # shards, clips, frames
+    writer = ShardSetWriter(tmp_path / "go" / "frames" / "train", recipe="tests.go")
+    for s in range(2):
+        clips = [rearrange(renderer.render_many(g), "t h w c -> h (t w) c") for g in grids[s]]
+        writer.write(
+            s, [{"__key__": f"g{s:06d}_p{p:03d}", "frames.png": c} for p, c in enumerate(clips)]
+        )
+    writer.finish(source="tests", H=2, image_size=64)
+    dm = TokenizerData(data_dir=tmp_path / "go", batch_size=4, shuffle_buffer=0, go_symmetry=True)
+    batch = next(iter(dm.train_dataloader()))
+    read = renderer.read_many(batch["frames"].permute(0, 2, 3, 1).numpy())
+    from videoworld.go.augment import symmetry_grid
+
+    truth = grids.reshape(-1, 9, 9)
+    images = {symmetry_grid(t, k).tobytes() for t in truth for k in range(8)}
+    assert all(b.astype(truth.dtype).tobytes() in images for b in read)  # a symmetry of a board
+    assert {b.astype(truth.dtype).tobytes() for b in read} != {t.tobytes() for t in truth}

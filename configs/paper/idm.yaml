@@ -28,6 +28,7 @@ model:
     fsq_levels: [8, 8, 8, 5, 5, 5]
     board_size: 9
     stack_current: true
+    coord_channels: false
     input_size: null         # the frames as rendered (256 px in the release)
     width: 512
     hidden: 512

@@ -27,9 +27,10 @@ model:
   init_args:
     domain: go
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
-    fsq_levels: [8, 8, 8, 5, 5, 5]
+    fsq_levels: [8, 5, 5, 5]  # fallback only: the LDM checkpoint's levels win
     board_size: 9
     stack_current: true
+    coord_channels: false
     input_size: 32
     width: 512
     hidden: 64

@@ -1,5 +1,7 @@
 # Tokenizer, smoke tier: the CPU default shrunk to seconds (tests and `make all TIER=smoke`).
-# Same code path as configs/tokenizer.yaml; 32 px frames (tests/conftest.py toy clips), 8x8 grid.
+# Same code path and frame size as configs/tokenizer.yaml (64 px Go boards -> 8x8 tokens), a
+# narrow network and 20 steps. The tests run it on the 32 px toy clips of tests/conftest.py with
+# --model.init_args.image_size 32 --model.init_args.grid 4 (same three downsamples).
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -29,11 +31,11 @@ trainer:
 model:
   class_path: videoworld.tokenizer.module.TokenizerModule
   init_args:
-    image_size: 32
+    image_size: 64
     grid: 8
     levels: [8, 5, 5, 5]
     channels: 16
-    channel_mult: [1, 2]
+    channel_mult: [1, 2, 2]
     num_res_blocks: 1
     norm_groups: 8
     recon_loss: l1

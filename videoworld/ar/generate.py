@@ -28,7 +28,9 @@ class Sampling:
     top_k: int = 0
 
 
-def sample(logits: torch.Tensor, sampling: Sampling, generator: torch.Generator | None = None) -> torch.Tensor:
+def sample(
+    logits: torch.Tensor, sampling: Sampling, generator: torch.Generator | None = None
+) -> torch.Tensor:
     """Draw one index per row of ``logits`` [B, V] (indices into the slot's range)."""
     if sampling.temperature <= 0:
         return logits.argmax(dim=-1)
@@ -40,7 +42,7 @@ def sample(logits: torch.Tensor, sampling: Sampling, generator: torch.Generator 
     return torch.multinomial(probs, 1, generator=generator).squeeze(-1)
 
 
-@torch.no_grad()
+@torch.inference_mode()
 def generate(
     model: Transformer,
     prefix: torch.Tensor,

@@ -58,21 +58,26 @@ class RMSNorm(nn.Module):
         self.eps = eps
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return F.rms_norm(x, (x.shape[-1],), self.weight.to(x.dtype), self.eps)
+        if not torch.is_grad_enabled():  # one fused kernel: the fastest for decoding
+            return F.rms_norm(x, (x.shape[-1],), self.weight.to(x.dtype), self.eps)
+        # written out for training: faster on CPU than F.rms_norm's backward at our shapes
+        xf = x.float()
+        normed = xf * torch.rsqrt(xf.pow(2).mean(-1, keepdim=True) + self.eps)
+        return normed.to(x.dtype) * self.weight.to(x.dtype)
 
 
-def rope_tables(head_dim: int, max_len: int, base: float) -> tuple[torch.Tensor, torch.Tensor]:
-    """cos, sin [max_len, head_dim/2] of the rotary embedding (rotate-half convention)."""
+def rope_tables(head_dim: int, max_len: int, base: float) -> torch.Tensor:
+    """Unit complex rotations [max_len, head_dim/2] of the rotary embedding (adjacent pairs)."""
     inv = 1.0 / base ** (torch.arange(0, head_dim, 2, dtype=torch.float64) / head_dim)
     angles = torch.outer(torch.arange(max_len, dtype=torch.float64), inv)
-    return angles.cos().float(), angles.sin().float()
+    return torch.polar(torch.ones_like(angles), angles).to(torch.complex64)
 
 
-def apply_rope(x: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
-    """Rotate ``x`` [B, heads, T, head_dim] by the angles of its positions (cos/sin [T, hd/2])."""
-    x1, x2 = x.chunk(2, dim=-1)
-    cos, sin = cos.to(x.dtype), sin.to(x.dtype)
-    return torch.cat((x1 * cos - x2 * sin, x2 * cos + x1 * sin), dim=-1)
+def apply_rope(x: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
+    """Rotate ``x`` [..., T, head_dim] (q and k stacked in the leading dims) by the rotations of its
+    positions ``rot`` [T, head_dim/2]; computed in float32, returned in float32."""
+    pairs = torch.view_as_complex(rearrange(x.float(), "... (d two) -> ... d two", two=2))
+    return rearrange(torch.view_as_real(pairs * rot), "... d two -> ... (d two)")
 
 
 class KVCache:
@@ -91,7 +96,9 @@ class KVCache:
             self.v[layer] = v.new_empty(shape)
         end = self.pos + k.shape[2]
         if end > max_len:
-            raise ValueError(f"KV cache holds {max_len} positions, asked for {end}: raise max_seq_len")
+            raise ValueError(
+                f"KV cache holds {max_len} positions, asked for {end}: raise max_seq_len"
+            )
         self.k[layer][:, :, self.pos : end] = k
         self.v[layer][:, :, self.pos : end] = v
         return self.k[layer][:, :, :end], self.v[layer][:, :, :end]
@@ -107,22 +114,36 @@ class Attention(nn.Module):
         self.out = nn.Linear(cfg.d_model, cfg.d_model, bias=False)
         self.dropout = cfg.dropout
 
-    def forward(self, x, cos, sin, cache: KVCache | None, layer: int, max_len: int):
-        q, k, v = rearrange(self.qkv(x), "b t (three h d) -> three b h t d", three=3, h=self.heads)
-        q, k = apply_rope(q, cos, sin), apply_rope(k, cos, sin)
+    def forward(self, x, rot, cache: KVCache | None, layer: int, max_len: int):
+        qkv = rearrange(self.qkv(x), "b t (three h d) -> three b h t d", three=3, h=self.heads)
+        q, k = apply_rope(qkv[:2], rot).unbind(0)  # float32: RoPE and attention run in fp32
+        v = qkv[2].to(q.dtype) if x.device.type == "cpu" else qkv[2]
+        if x.device.type != "cpu":
+            q, k = q.to(v.dtype), k.to(v.dtype)
         t, pos = x.shape[1], cache.pos if cache is not None else 0
         if cache is not None:
             k, v = cache.update(layer, k, v, max_len)
         p = self.dropout if self.training else 0.0
+        if x.device.type == "cpu":  # the CPU flash kernel is ~5x slower in bf16 than in fp32
+            with torch.autocast("cpu", enabled=False):
+                y = self._attend(q, k, v, pos, t, p)
+        else:
+            y = self._attend(q, k, v, pos, t, p)
+        y = self.out(rearrange(y, "b h t d -> b t (h d)"))
+        return F.dropout(y, p, True) if p else y
+
+    @staticmethod
+    def _attend(q, k, v, pos: int, t: int, p: float) -> torch.Tensor:
         if pos == 0:
             y = F.scaled_dot_product_attention(q, k, v, is_causal=True, dropout_p=p)
-        elif t == 1:
-            y = F.scaled_dot_product_attention(q, k, v, dropout_p=p)
+        elif t == 1 and not p:  # one new position: three small ops beat the fused kernel's set-up
+            att = torch.softmax((q @ k.transpose(-1, -2)) * q.shape[-1] ** -0.5, dim=-1)
+            y = att @ v
         else:  # a block of new positions after a cached prefix
-            rows = torch.arange(pos, pos + t, device=x.device)[:, None]
-            mask = torch.arange(pos + t, device=x.device)[None, :] <= rows
+            rows = torch.arange(pos, pos + t, device=q.device)[:, None]
+            mask = torch.arange(pos + t, device=q.device)[None, :] <= rows
             y = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=p)
-        return F.dropout(self.out(rearrange(y, "b h t d -> b t (h d)")), p, self.training)
+        return y
 
 
 class SwiGLU(nn.Module):
@@ -134,7 +155,8 @@ class SwiGLU(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         gate, up = self.gate_up(x).chunk(2, dim=-1)
-        return F.dropout(self.down(F.silu(gate) * up), self.dropout, self.training)
+        y = self.down(F.silu(gate) * up)
+        return F.dropout(y, self.dropout, True) if self.dropout and self.training else y
 
 
 class Block(nn.Module):
@@ -145,8 +167,8 @@ class Block(nn.Module):
         self.norm2 = RMSNorm(cfg.d_model, cfg.norm_eps)
         self.mlp = SwiGLU(cfg)
 
-    def forward(self, x, cos, sin, cache, layer, max_len):
-        x = x + self.attn(self.norm1(x), cos, sin, cache, layer, max_len)
+    def forward(self, x, rot, cache, layer, max_len):
+        x = x + self.attn(self.norm1(x), rot, cache, layer, max_len)
         return x + self.mlp(self.norm2(x))
 
 
@@ -163,18 +185,24 @@ class Transformer(nn.Module):
         instr_token: the id whose embedding the instruction replaces (-1: none).
     """
 
-    def __init__(self, cfg: TransformerConfig, vocab_size: int, num_words: int = 0, instr_token: int = -1) -> None:
+    def __init__(
+        self, cfg: TransformerConfig, vocab_size: int, num_words: int = 0, instr_token: int = -1
+    ) -> None:
         super().__init__()
         self.cfg = cfg
         self.embed = nn.Embedding(vocab_size, cfg.d_model)
-        self.instr = nn.EmbeddingBag(num_words, cfg.d_model, mode="mean", padding_idx=0) if num_words else None
+        self.instr = (
+            nn.EmbeddingBag(num_words, cfg.d_model, mode="mean", padding_idx=0)
+            if num_words
+            else None
+        )
         self.instr_token = instr_token
         self.blocks = nn.ModuleList(Block(cfg) for _ in range(cfg.n_layers))
         self.norm = RMSNorm(cfg.d_model, cfg.norm_eps)
         self.head = None if cfg.tie_embeddings else nn.Linear(cfg.d_model, vocab_size, bias=False)
-        cos, sin = rope_tables(cfg.d_model // cfg.n_heads, cfg.max_seq_len, cfg.rope_base)
-        self.register_buffer("cos", cos, persistent=False)
-        self.register_buffer("sin", sin, persistent=False)
+        rot = rope_tables(cfg.d_model // cfg.n_heads, cfg.max_seq_len, cfg.rope_base)
+        # stored as real pairs so that module.to(dtype) cannot drop the imaginary part
+        self.register_buffer("rot", torch.view_as_real(rot), persistent=False)
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -182,27 +210,35 @@ class Transformer(nn.Module):
         for name, p in self.named_parameters():
             if p.dim() < 2:
                 continue
-            scale = 1 / math.sqrt(2 * self.cfg.n_layers) if name.endswith(("out.weight", "down.weight")) else 1.0
+            scale = (
+                1 / math.sqrt(2 * self.cfg.n_layers)
+                if name.endswith(("out.weight", "down.weight"))
+                else 1.0
+            )
             nn.init.normal_(p, 0.0, std * scale)
 
     @property
     def head_weight(self) -> torch.Tensor:
         return self.embed.weight if self.head is None else self.head.weight
 
-    def forward(self, ids: torch.Tensor, cache: KVCache | None = None, words: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self, ids: torch.Tensor, cache: KVCache | None = None, words: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """``ids`` [B, T] (the next T positions after ``cache.pos`` when a cache is given);
         ``words`` [B, n_words] instruction word ids (robot) -> hidden states [B, T, d_model]."""
         pos = cache.pos if cache is not None else 0
         t = ids.shape[1]
         if pos + t > self.cfg.max_seq_len:
-            raise ValueError(f"sequence of {pos + t} positions exceeds max_seq_len {self.cfg.max_seq_len}")
+            raise ValueError(
+                f"sequence of {pos + t} positions exceeds max_seq_len {self.cfg.max_seq_len}"
+            )
         x = self.embed(ids)
         if self.instr is not None and words is not None:
             where = (ids == self.instr_token).unsqueeze(-1)
             x = torch.where(where, self.instr(words).unsqueeze(1).to(x.dtype), x)
-        cos, sin = self.cos[pos : pos + t], self.sin[pos : pos + t]
+        rot = torch.view_as_complex(self.rot[pos : pos + t].float())
         for i, block in enumerate(self.blocks):
-            x = block(x, cos, sin, cache, i, self.cfg.max_seq_len)
+            x = block(x, rot, cache, i, self.cfg.max_seq_len)
         if cache is not None:
             cache.pos += t
         return self.norm(x)
@@ -216,4 +252,8 @@ class Transformer(nn.Module):
 
     def num_params(self, embeddings: bool = False) -> int:
         n = sum(p.numel() for p in self.parameters())
-        return n if embeddings else n - self.embed.weight.numel() - (self.head.weight.numel() if self.head else 0)
+        return (
+            n
+            if embeddings
+            else n - self.embed.weight.numel() - (self.head.weight.numel() if self.head else 0)
+        )

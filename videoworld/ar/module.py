@@ -24,10 +24,21 @@ from einops import rearrange
 from videoworld.ar.config import DOMAINS, LayoutConfig, OptimConfig, as_dataclass
 from videoworld.ar.generate import Sampling, generate
 from videoworld.ar.model import Transformer, TransformerConfig
-from videoworld.ar.vocab import CODE, FRAME, INSTR, KIND_NAMES, SPECIAL, GoLayout, RobotLayout, Vocab, WordVocab
 from videoworld.ar.tokenizer import load_frozen_tokenizer
+from videoworld.ar.vocab import (
+    CODE,
+    FRAME,
+    INSTR,
+    KIND_NAMES,
+    SPECIAL,
+    GoLayout,
+    RobotLayout,
+    Vocab,
+    WordVocab,
+)
 
 LDM_MODES = ("codes", "none")
+DEFAULT_MODEL, DEFAULT_LAYOUT, DEFAULT_OPTIM = TransformerConfig(), LayoutConfig(), OptimConfig()
 
 
 def _plain(obj) -> dict:
@@ -55,9 +66,9 @@ class ARModule(L.LightningModule):
 
     def __init__(
         self,
-        model: TransformerConfig = TransformerConfig(),
-        layout: LayoutConfig = LayoutConfig(),
-        optim: OptimConfig = OptimConfig(),
+        model: TransformerConfig = DEFAULT_MODEL,
+        layout: LayoutConfig = DEFAULT_LAYOUT,
+        optim: OptimConfig = DEFAULT_OPTIM,
         predict: str = "codes+video",
         ldm: str = "codes",
         constrained_loss: bool = True,
@@ -74,7 +85,9 @@ class ARModule(L.LightningModule):
         if ldm not in LDM_MODES:
             raise ValueError(f"ldm={ldm!r} is not known: use one of {LDM_MODES}")
         if ldm == "none" and predict != "video":
-            raise ValueError(f"ldm: none has no codes, so predict={predict!r} cannot work: set predict: video")
+            raise ValueError(
+                f"ldm: none has no codes, so predict={predict!r} cannot work: set predict: video"
+            )
         if layout.domain not in DOMAINS:
             raise ValueError(f"layout.domain={layout.domain!r} is not known: use one of {DOMAINS}")
         self.cfg, self.optim_cfg = layout, optim
@@ -83,17 +96,23 @@ class ARModule(L.LightningModule):
             self.layout = GoLayout(self.vocab, layout.H, layout.tokens_per_frame, predict)
             self.words = None
         else:
-            self.layout = RobotLayout(self.vocab, layout.H, layout.tokens_per_frame, layout.steps, predict)
+            self.layout = RobotLayout(
+                self.vocab, layout.H, layout.tokens_per_frame, layout.steps, predict
+            )
             self.words = WordVocab(layout.words)
         if self.layout.seq_len > model.max_seq_len:
-            raise ValueError(f"sequences have {self.layout.seq_len} positions > model.max_seq_len {model.max_seq_len}")
+            raise ValueError(
+                f"sequences have {self.layout.seq_len} positions > model.max_seq_len {model.max_seq_len}"
+            )
         self.net = Transformer(model, self.vocab.size, len(self.words) if self.words else 0, INSTR)
         self.template = self.layout.template()
         keep, kinds = self.layout.loss_mask(), self.layout.kinds[1:]
         scored = (FRAME, CODE) if constrained_loss else (SPECIAL, FRAME, CODE)
         self.target_pos = {k: torch.nonzero(keep & (kinds == k)).flatten() for k in scored}
         self.target_pos = {k: v for k, v in self.target_pos.items() if len(v)}
-        self._frozen = {"tokenizer": load_frozen_tokenizer(tokenizer_ckpt, layout) if tokenizer_ckpt else None}
+        self._frozen = {
+            "tokenizer": load_frozen_tokenizer(tokenizer_ckpt, layout) if tokenizer_ckpt else None
+        }
 
     @property
     def tokenizer(self):
@@ -111,8 +130,14 @@ class ARModule(L.LightningModule):
             )
         if self.layout.with_codes:
             if codes is None:
-                raise ValueError("predict includes codes but the batch has none: set data.init_args.ldm: codes")
-            if codes.shape[-1] != self.cfg.H or int(codes.max()) >= self.cfg.code_vocab or int(codes.min()) < 0:
+                raise ValueError(
+                    "predict includes codes but the batch has none: set data.init_args.ldm: codes"
+                )
+            if (
+                codes.shape[-1] != self.cfg.H
+                or int(codes.max()) >= self.cfg.code_vocab
+                or int(codes.min()) < 0
+            ):
                 raise ValueError(
                     f"codes of shape {tuple(codes.shape)} with ids in [{int(codes.min())}, {int(codes.max())}] do not "
                     f"fit layout.H={self.cfg.H}, layout.code_vocab={self.cfg.code_vocab}: match the LDM's H and num_codes"
@@ -131,10 +156,14 @@ class ARModule(L.LightningModule):
         total, count, logs = hidden.new_zeros((), dtype=torch.float32), 0, {}
         for kind, pos in self.target_pos.items():
             pos = pos.to(ids.device)
-            lo, hi = self.vocab.range(kind) if self.hparams.constrained_loss else (0, self.vocab.size)
+            lo, hi = (
+                self.vocab.range(kind) if self.hparams.constrained_loss else (0, self.vocab.size)
+            )
             logits = self.net.logits(hidden[:, pos], lo, hi).float()
             tgt = targets[:, pos] - lo
-            ce = F.cross_entropy(rearrange(logits, "b n v -> (b n) v"), tgt.flatten(), reduction="sum")
+            ce = F.cross_entropy(
+                rearrange(logits, "b n v -> (b n) v"), tgt.flatten(), reduction="sum"
+            )
             total, count = total + ce, count + tgt.numel()
             name = KIND_NAMES[kind]
             logs[f"loss_{name}"] = ce.detach() / tgt.numel()
@@ -158,18 +187,30 @@ class ARModule(L.LightningModule):
             tokens = batch["tokens"]
             out = self.generate_move(tokens[:, 0], decode=False)
             if "codes" in out:
-                self.log("val/gen_acc_code", (out["codes"] == batch["codes"]).float().mean(), batch_size=bs)
+                self.log(
+                    "val/gen_acc_code",
+                    (out["codes"] == batch["codes"]).float().mean(),
+                    batch_size=bs,
+                )
             if "next_tokens" in out:
                 same = out["next_tokens"] == tokens[:, 1]
                 self.log("val/gen_acc_frame", same.float().mean(), batch_size=bs)
-                self.log("val/gen_exact_frame", same.flatten(1).all(1).float().mean(), batch_size=bs)
+                self.log(
+                    "val/gen_exact_frame", same.flatten(1).all(1).float().mean(), batch_size=bs
+                )
             if batch_idx == 0 and not self.trainer.sanity_checking:
                 self.log_strip(batch, "val/strip")
 
     def on_validation_epoch_end(self) -> None:
-        if self.trainer.sanity_checking or not self.trainer.is_global_zero or self.trainer.log_dir is None:
+        if (
+            self.trainer.sanity_checking
+            or not self.trainer.is_global_zero
+            or self.trainer.log_dir is None
+        ):
             return
-        metrics = {k: float(v) for k, v in self.trainer.callback_metrics.items() if k.startswith("val/")}
+        metrics = {
+            k: float(v) for k, v in self.trainer.callback_metrics.items() if k.startswith("val/")
+        }
         metrics["step"] = int(self.global_step)
         path = Path(self.trainer.log_dir) / "metrics.json"
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -196,11 +237,21 @@ class ARModule(L.LightningModule):
         tokenizer, ``next_frame`` [B, 3, S, S] in [0, 1]. Greedy by default; ``temperature`` > 0
         samples, optionally from the ``top_k`` most likely ids."""
         if self.cfg.domain != "go":
-            raise ValueError("generate_move is for the Go layout: use generate_step for robot sequences")
+            raise ValueError(
+                "generate_move is for the Go layout: use generate_step for robot sequences"
+            )
         was_training = self.training
         self.eval()
         prefix = self.layout.prefix(rearrange(tokens_xt.to(self.device).long(), "b h w -> b (h w)"))
-        out = generate(self.net, prefix, self.template, Sampling(temperature, top_k), None, use_cache, generator)
+        out = generate(
+            self.net,
+            prefix,
+            self.template,
+            Sampling(temperature, top_k),
+            None,
+            use_cache,
+            generator,
+        )
         res = self.layout.split_generated(out)
         if "next_tokens" in res:
             h, w = self.cfg.grid
@@ -230,7 +281,9 @@ class ARModule(L.LightningModule):
         codes = codes.to(self.device) if codes is not None else None
         words = self.words.encode(instruction, self.cfg.max_words).to(self.device)
         prefix = self.layout.prefix(tokens, codes)
-        out = generate(self.net, prefix, self.template, Sampling(temperature, top_k), words, True, generator)
+        out = generate(
+            self.net, prefix, self.template, Sampling(temperature, top_k), words, True, generator
+        )
         self.train(was_training)
         return self.layout.split_generated(out)
 
@@ -238,7 +291,12 @@ class ARModule(L.LightningModule):
     def log_strip(self, batch: dict, tag: str) -> None:
         """TensorBoard image: one row per sample, x_t | true x_{t+1} | generated x_{t+1}."""
         tok = self.tokenizer
-        if tok is None or self.cfg.domain != "go" or not self.layout.with_next or self.logger is None:
+        if (
+            tok is None
+            or self.cfg.domain != "go"
+            or not self.layout.with_next
+            or self.logger is None
+        ):
             return
         tokens = batch["tokens"][: self.hparams.num_images]
         gen = self.generate_move(tokens[:, 0])["next_frame"]
@@ -253,7 +311,10 @@ class ARModule(L.LightningModule):
         o = self.optim_cfg
         decay = [p for p in self.net.parameters() if p.dim() >= 2]
         no_decay = [p for p in self.net.parameters() if p.dim() < 2]
-        groups = [{"params": decay, "weight_decay": o.weight_decay}, {"params": no_decay, "weight_decay": 0.0}]
+        groups = [
+            {"params": decay, "weight_decay": o.weight_decay},
+            {"params": no_decay, "weight_decay": 0.0},
+        ]
         opt = torch.optim.AdamW(groups, lr=o.lr, betas=tuple(o.betas))
         end = o.decay_steps or (self.trainer.max_steps if self.trainer.max_steps > 0 else 0)
 

@@ -19,7 +19,9 @@ def load_frozen_tokenizer(path: Path | str, layout=None):
     """
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"tokenizer checkpoint {path} not found: run 'make tokenizer' first")
+        raise FileNotFoundError(
+            f"tokenizer checkpoint {path} not found: run 'make tokenizer' first"
+        )
     ckpt = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
     class_path = (ckpt.get("hyper_parameters") or {}).get("_class_path", DEFAULT_TOKENIZER_CLASS)
     del ckpt

@@ -129,7 +129,7 @@ class GoLayout:
             kinds += [SPECIAL] + [CODE] * H + [SPECIAL]
         if self.with_next:
             kinds += [SPECIAL] + [FRAME] * self.n + [SPECIAL]
-        self.kinds = torch.tensor(kinds)
+        self.kinds = torch.tensor(kinds, device="cpu")
         self.seq_len = len(kinds)
 
     def build(self, tokens: torch.Tensor, codes: torch.Tensor | None = None) -> torch.Tensor:
@@ -152,12 +152,14 @@ class GoLayout:
 
     def loss_mask(self) -> torch.Tensor:
         """[seq_len - 1] bool: which next-token targets carry loss (everything after x_t)."""
-        target = torch.arange(1, self.seq_len)
+        target = torch.arange(1, self.seq_len, device="cpu")
         return target >= self.prefix_len
 
     def template(self) -> list[Slot]:
         """Slots generated after :meth:`prefix`: forced specials, free code and frame positions."""
-        return _slots(self.vocab, self.kinds[self.prefix_len :], self._forced_ids()[self.prefix_len :])
+        return _slots(
+            self.vocab, self.kinds[self.prefix_len :], self._forced_ids()[self.prefix_len :]
+        )
 
     def _forced_ids(self) -> list[int | None]:
         ids: list[int | None] = [IM_START] + [None] * self.n + [IM_END]
@@ -191,9 +193,17 @@ class RobotLayout:
         predict: ``codes+video``, ``codes`` or ``video``.
     """
 
-    def __init__(self, vocab: Vocab, H: int, tokens_per_frame: int, steps: int, predict: str) -> None:
+    def __init__(
+        self, vocab: Vocab, H: int, tokens_per_frame: int, steps: int, predict: str
+    ) -> None:
         _check_predict(predict)
-        self.vocab, self.H, self.n, self.K, self.predict = vocab, H, tokens_per_frame, steps, predict
+        self.vocab, self.H, self.n, self.K, self.predict = (
+            vocab,
+            H,
+            tokens_per_frame,
+            steps,
+            predict,
+        )
         self.with_codes = "codes" in predict
         step_kinds = [SPECIAL, SPECIAL] + [FRAME] * self.n + [SPECIAL]
         step_ids: list[int | None] = [INSTR, IM_START] + [None] * self.n + [IM_END]
@@ -201,7 +211,7 @@ class RobotLayout:
             step_kinds += [SPECIAL] + [CODE] * H + [SPECIAL]
             step_ids += [ACT_START] + [None] * H + [ACT_END]
         self.step_len = len(step_kinds)
-        self.kinds = torch.tensor(step_kinds * steps)
+        self.kinds = torch.tensor(step_kinds * steps, device="cpu")
         self.forced = step_ids * steps
         self.seq_len = self.step_len * steps
         self.prefix_len = self.n + 3  # <instr> <im_start> x_1 <im_end>
@@ -222,9 +232,9 @@ class RobotLayout:
     def loss_mask(self) -> torch.Tensor:
         """[seq_len - 1] bool: targets after the first image, never ``<instr>``, and in
         ``predict: codes`` never frame tokens."""
-        target = torch.arange(1, self.seq_len)
+        target = torch.arange(1, self.seq_len, device="cpu")
         keep = target >= self.prefix_len
-        keep &= torch.tensor([i != INSTR for i in self.forced[1:]])
+        keep &= torch.tensor([i != INSTR for i in self.forced[1:]], device="cpu")
         if self.predict == "codes":
             keep &= self.kinds[1:] != FRAME
         return keep
@@ -241,7 +251,11 @@ class RobotLayout:
         b, k = tokens.shape[:2]
         if self.with_codes:
             pad = torch.zeros(b, 1, self.H, dtype=torch.long, device=tokens.device)
-            codes = torch.cat([codes.long(), pad], dim=1) if codes is not None and k > 1 else pad.expand(b, k, -1)
+            codes = (
+                torch.cat([codes.long(), pad], dim=1)
+                if codes is not None and k > 1
+                else pad.expand(b, k, -1)
+            )
         ids = self.build(tokens, codes)
         return ids[:, : (k - 1) * self.step_len + self.prefix_len]
 

@@ -47,8 +47,9 @@ def _rank(seed: int, group: str) -> str:
     return hashlib.sha256(f"{seed}:{group}".encode()).hexdigest()
 
 
-def labelled_groups(groups: Iterable[str], fraction: float = 1.0, count: int | None = None,
-                    seed: int = 0) -> set[str]:
+def labelled_groups(
+    groups: Iterable[str], fraction: float = 1.0, count: int | None = None, seed: int = 0
+) -> set[str]:
     """The labelled games / episodes: the ``count`` (or ``ceil(fraction * n)``, at least 1)
     groups of lowest hash rank under ``seed``."""
     ranked = sorted(set(groups), key=partial(_rank, seed))
@@ -155,15 +156,38 @@ class IDMData(ShardDataModule):
     label_free: ClassVar[bool] = False
     make_target: ClassVar[str] = "make ldm (its export writes codes/<split>)"
 
-    def __init__(self, data_dir: Path = Path("data/go"), batch_size: int = 32,
-                 num_workers: int = 0, shuffle_buffer: int = 1000, resampled: bool = False,
-                 epoch_samples: int | None = None, train_split: str = "train",
-                 val_split: str = "val", test_split: str = "test", predict_split: str = "val",
-                 seed: int = 0, domain: Literal["go", "robot"] = "go",
-                 label_fraction: float = 1.0, label_games: int | None = None,
-                 label_seed: int | None = None, board_size: int = 9) -> None:
-        super().__init__(data_dir, batch_size, num_workers, shuffle_buffer, resampled,
-                         epoch_samples, train_split, val_split, test_split, predict_split, seed)
+    def __init__(
+        self,
+        data_dir: Path = Path("data/go"),
+        batch_size: int = 32,
+        num_workers: int = 0,
+        shuffle_buffer: int = 1000,
+        resampled: bool = False,
+        epoch_samples: int | None = None,
+        train_split: str = "train",
+        val_split: str = "val",
+        test_split: str = "test",
+        predict_split: str = "val",
+        seed: int = 0,
+        domain: Literal["go", "robot"] = "go",
+        label_fraction: float = 1.0,
+        label_games: int | None = None,
+        label_seed: int | None = None,
+        board_size: int = 9,
+    ) -> None:
+        super().__init__(
+            data_dir,
+            batch_size,
+            num_workers,
+            shuffle_buffer,
+            resampled,
+            epoch_samples,
+            train_split,
+            val_split,
+            test_split,
+            predict_split,
+            seed,
+        )
         self.domain = domain
         self._subset: dict[str, Any] | None = None
 

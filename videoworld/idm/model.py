@@ -20,7 +20,12 @@ from einops import rearrange, reduce
 from torch import nn
 
 #: ResNet-18: (output channels, blocks, first stride) of its four stages.
-RESNET18_STAGES: tuple[tuple[int, int, int], ...] = ((64, 2, 1), (128, 2, 2), (256, 2, 2), (512, 2, 2))
+RESNET18_STAGES: tuple[tuple[int, int, int], ...] = (
+    (64, 2, 1),
+    (128, 2, 2),
+    (256, 2, 2),
+    (512, 2, 2),
+)
 STEM_CHANNELS = 64
 STEM_KERNEL = 7
 
@@ -54,8 +59,9 @@ class ResNet18Trunk(nn.Module):
     is S/32 on a side (S = 32 gives 1x1, which still works).
     """
 
-    def __init__(self, in_channels: int = 3,
-                 stages: Sequence[tuple[int, int, int]] = RESNET18_STAGES) -> None:
+    def __init__(
+        self, in_channels: int = 3, stages: Sequence[tuple[int, int, int]] = RESNET18_STAGES
+    ) -> None:
         super().__init__()
         self.stem = nn.Sequential(
             nn.Conv2d(in_channels, STEM_CHANNELS, STEM_KERNEL, 2, STEM_KERNEL // 2, bias=False),
@@ -95,14 +101,26 @@ class InverseDynamicsModel(nn.Module):
         out_dim: 7 (robot) or board_size**2 + 1 (Go).
         width: the shared row width (512, the ResNet-18 feature size).
         hidden: hidden width of the code MLP and of the output MLP.
+        coord_channels: append two maps of the pixel's row and column in [-1, 1] to the input
+            (CoordConv, Liu et al. 2018). Not in the paper: after global average pooling a
+            plain CNN struggles to say *where* a change is, which a Go move is all about.
     """
 
-    def __init__(self, in_channels: int = 3, code_dim: int = 6, out_dim: int = 82,
-                 width: int = 512, hidden: int = 512) -> None:
+    def __init__(
+        self,
+        in_channels: int = 3,
+        code_dim: int = 6,
+        out_dim: int = 82,
+        width: int = 512,
+        hidden: int = 512,
+        coord_channels: bool = False,
+    ) -> None:
         super().__init__()
-        self.trunk = ResNet18Trunk(in_channels)
+        self.coord_channels = coord_channels
+        self.trunk = ResNet18Trunk(in_channels + (2 if coord_channels else 0))
         self.frame_proj: nn.Module = (
-            nn.Identity() if self.trunk.out_channels == width
+            nn.Identity()
+            if self.trunk.out_channels == width
             else nn.Linear(self.trunk.out_channels, width)
         )
         self.code_mlp = mlp(code_dim, hidden, width)
@@ -110,9 +128,20 @@ class InverseDynamicsModel(nn.Module):
 
     def forward(self, frames: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
         """frames: float [B, C, S, S]; codes: FSQ code vectors [B, H, D] -> [B, out_dim]."""
+        if self.coord_channels:
+            frames = torch.cat([frames, coordinate_maps(frames)], dim=1)
         frame_row = rearrange(self.frame_proj(self.trunk(frames)), "b c -> b 1 c")
         rows = torch.cat([frame_row, self.code_mlp(codes)], dim=1)  # [B, H + 1, width]
         return reduce(self.head(rows), "b n o -> b o", "mean")
+
+
+def coordinate_maps(x: torch.Tensor) -> torch.Tensor:
+    """[B, C, S, S] -> [B, 2, S, S]: row and column coordinates in [-1, 1]."""
+    b, _, h, w = x.shape
+    rows = torch.linspace(-1, 1, h, device=x.device, dtype=x.dtype)
+    cols = torch.linspace(-1, 1, w, device=x.device, dtype=x.dtype)
+    grid = torch.stack(torch.meshgrid(rows, cols, indexing="ij"))
+    return grid.expand(b, -1, -1, -1)
 
 
 def fsq_code_table(levels: Sequence[int]) -> torch.Tensor:

@@ -9,8 +9,8 @@ probability and an accuracy directly, where MSE regresses towards the mean near 
 
 The codes come in as LDM code ids and are turned into FSQ code vectors through a lookup table of
 the whole implicit codebook (``[prod(levels), len(levels)]``, a persistent buffer), built from the
-LDM's own ``ids_to_codes`` when ``ldm_ckpt`` is given, else from ``fsq_levels``; the checkpoint of
-the IDM therefore needs no LDM at inference.
+LDM's own ``ids_to_codes`` when fitting with ``ldm_ckpt`` (in ``setup``), else from ``fsq_levels``;
+the checkpoint of the IDM therefore needs no LDM at inference.
 """
 
 from __future__ import annotations
@@ -50,27 +50,13 @@ class _Sums(Metric):
 
 def _ldm_code_table(path: Path) -> tuple[torch.Tensor, list[int]]:
     """The LDM's own id -> code-vector map over its whole codebook, and its FSQ levels."""
-    import importlib
-    import inspect
+    from videoworld.ldm.module import LDMModule
 
-    from vector_quantize_pytorch import FSQ
-
-    ldm_mod = importlib.import_module("videoworld.ldm.module")
-    classes = [c for _, c in inspect.getmembers(ldm_mod, inspect.isclass)
-               if issubclass(c, L.LightningModule) and hasattr(c, "ids_to_codes")
-               and c.__module__ == ldm_mod.__name__]
-    if len(classes) != 1:
-        raise RuntimeError(f"expected one LightningModule with ids_to_codes in {ldm_mod.__name__}, "
-                           f"found {[c.__name__ for c in classes]}")
-    ldm = classes[0].load_from_checkpoint(path, map_location="cpu").eval()
-    fsq = [m for m in ldm.modules() if isinstance(m, FSQ)]
-    if len(fsq) != 1:
-        raise RuntimeError(f"LDM {path}: expected one FSQ quantiser, found {len(fsq)}")
-    levels = [int(v) for v in fsq[0]._levels.tolist()]
-    ids = rearrange(torch.arange(fsq[0].codebook_size), "k -> k 1")
+    ldm = LDMModule.load_from_checkpoint(path, map_location="cpu").eval()
+    ids = rearrange(torch.arange(ldm.num_codes), "k -> k 1")
     with torch.no_grad():
         table = torch.cat([ldm.ids_to_codes(chunk)[:, 0].float() for chunk in ids.split(8192)])
-    return table, levels
+    return table, [int(v) for v in ldm.hparams.levels]
 
 
 class IDMModule(L.LightningModule):
@@ -81,27 +67,37 @@ class IDMModule(L.LightningModule):
     (:class:`videoworld.idm.data.IDMData`); validation writes ``idm_metrics.json`` in the run folder.
     """
 
-    def __init__(self, domain: Literal["go", "robot"] = "go", ldm_ckpt: Path | None = None,
-                 fsq_levels: list[int] = [8, 8, 8, 5, 5, 5],  # noqa: B006 (jsonargparse default)
-                 board_size: int = 9, stack_current: bool = True, input_size: int | None = None,
-                 width: int = 512, hidden: int = 512, lr: float = 1e-4,
-                 weight_decay: float = 0.01, gripper_loss: Literal["bce", "mse"] = "bce",
-                 reader_baseline: bool = True) -> None:
+    def __init__(
+        self,
+        domain: Literal["go", "robot"] = "go",
+        ldm_ckpt: Path | None = None,
+        fsq_levels: list[int] = [8, 8, 8, 5, 5, 5],  # noqa: B006 (jsonargparse default)
+        board_size: int = 9,
+        stack_current: bool = True,
+        input_size: int | None = None,
+        width: int = 512,
+        hidden: int = 512,
+        lr: float = 1e-4,
+        weight_decay: float = 0.01,
+        gripper_loss: Literal["bce", "mse"] = "bce",
+        reader_baseline: bool = True,
+        coord_channels: bool = False,
+    ) -> None:
         super().__init__()
         self.save_hyperparameters()
+        # a str, not a Path, so that checkpoints load with torch.load(weights_only=True)
+        self.hparams["ldm_ckpt"] = None if ldm_ckpt is None else str(ldm_ckpt)
         self.out_dim = board_size * board_size + 1 if domain == "go" else GRIPPER + 1
-        if ldm_ckpt is not None:
-            if not Path(ldm_ckpt).is_file():
-                raise FileNotFoundError(f"LDM checkpoint {ldm_ckpt} not found: run 'make ldm' first "
-                                        f"(or set model.init_args.ldm_ckpt null to use fsq_levels)")
-            table, levels = _ldm_code_table(Path(ldm_ckpt))
-            self.hparams["fsq_levels"] = levels  # the LDM's levels win (saved for load_idm)
-        else:
-            table = fsq_code_table(fsq_levels)
+        table = fsq_code_table(fsq_levels)  # replaced by the LDM's own table in setup("fit")
         self.register_buffer("code_table", table)
         self.model = InverseDynamicsModel(
-            in_channels=6 if stack_current else 3, code_dim=table.shape[1],
-            out_dim=self.out_dim, width=width, hidden=hidden)
+            in_channels=6 if stack_current else 3,
+            code_dim=table.shape[1],
+            out_dim=self.out_dim,
+            width=width,
+            hidden=hidden,
+            coord_channels=coord_channels,
+        )
         if domain == "go":
             self.acc, self.reader_acc = _Sums(1), _Sums(1)
         else:
@@ -110,40 +106,72 @@ class IDMModule(L.LightningModule):
         self._reader_note: str | None = None
         self._train_loss: list[float] = []  # first and latest train loss of this run
 
+    def setup(self, stage: str) -> None:
+        """Before fitting, take the code table (and FSQ levels) from the LDM checkpoint, so the
+        IDM reads codes exactly as the LDM wrote them. Building the module needs no LDM (configs
+        build anywhere); fitting does."""
+        path = self.hparams.ldm_ckpt
+        if stage != "fit" or path is None:
+            return
+        if not Path(path).is_file():
+            raise FileNotFoundError(
+                f"LDM checkpoint {path} not found: run 'make ldm' first "
+                f"(or set model.init_args.ldm_ckpt null to use fsq_levels)"
+            )
+        table, levels = _ldm_code_table(Path(path))
+        if table.shape[1] != self.code_table.shape[1]:  # other number of levels: new code MLP
+            first = self.model.code_mlp[0]
+            self.model.code_mlp[0] = torch.nn.Linear(table.shape[1], first.out_features)
+        self.code_table = table.to(self.code_table.device)
+        self.hparams["fsq_levels"] = levels  # the LDM's levels win (saved for load_idm)
+
     # -- inputs --------------------------------------------------------------------------------
     def _pixels(self, frames: torch.Tensor) -> torch.Tensor:
         """uint8 [0, 255] or float [0, 1] frames [B, 3, S, S] -> float in [-1, 1], resized."""
         x = frames.float() / 255.0 if frames.dtype == torch.uint8 else frames.float()
         size = self.hparams.input_size
         if size is not None and x.shape[-1] != size:
-            x = F.interpolate(x, size=(size, size), mode="bilinear", antialias=True,
-                              align_corners=False)
+            x = F.interpolate(
+                x, size=(size, size), mode="bilinear", antialias=True, align_corners=False
+            )
         return x * 2.0 - 1.0
 
     def codes_of(self, ids: torch.Tensor) -> torch.Tensor:
         """LDM code ids [B, H] -> FSQ code vectors [B, H, len(levels)]."""
         ids = ids.long()
         if ids.numel() and (ids.min() < 0 or ids.max() >= self.code_table.shape[0]):
-            raise ValueError(f"code ids span {int(ids.min())}..{int(ids.max())}, outside the "
-                             f"codebook 0..{self.code_table.shape[0] - 1} of levels "
-                             f"{self.hparams.fsq_levels}")
+            raise ValueError(
+                f"code ids span {int(ids.min())}..{int(ids.max())}, outside the "
+                f"codebook 0..{self.code_table.shape[0] - 1} of levels "
+                f"{self.hparams.fsq_levels}"
+            )
         return self.code_table[ids]
 
-    def forward(self, next_frame: torch.Tensor, codes: torch.Tensor,
-                current_frame: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        next_frame: torch.Tensor,
+        codes: torch.Tensor,
+        current_frame: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """Raw outputs [B, out_dim] (Go logits; robot: 6 values and the gripper logit)."""
         x = self._pixels(next_frame)
         if self.hparams.stack_current:
             if current_frame is None:
-                raise ValueError("this IDM stacks the current frame (stack_current: true): pass "
-                                 "current_frame [B, 3, S, S]")
+                raise ValueError(
+                    "this IDM stacks the current frame (stack_current: true): pass "
+                    "current_frame [B, 3, S, S]"
+                )
             x = torch.cat([self._pixels(current_frame), x], dim=1)
         return self.model(x, self.codes_of(codes))
 
     # -- public API ----------------------------------------------------------------------------
     @torch.no_grad()
-    def predict_move(self, next_frame: torch.Tensor, codes: torch.Tensor,
-                     current_frame: torch.Tensor | None = None) -> torch.Tensor:
+    def predict_move(
+        self,
+        next_frame: torch.Tensor,
+        codes: torch.Tensor,
+        current_frame: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """Go: next frame [B, 3, S, S] (uint8, or float in [0, 1]), code ids [B, H] and, when
         stacked, the current frame -> move logits [B, board_size**2 + 1] (last class: pass)."""
         if self.hparams.domain != "go":
@@ -151,8 +179,12 @@ class IDMModule(L.LightningModule):
         return self(next_frame, codes, current_frame)
 
     @torch.no_grad()
-    def predict_action(self, next_frame: torch.Tensor, codes: torch.Tensor,
-                       current_frame: torch.Tensor | None = None) -> torch.Tensor:
+    def predict_action(
+        self,
+        next_frame: torch.Tensor,
+        codes: torch.Tensor,
+        current_frame: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """Robot: -> the 7-D relative action [B, 7] (gripper +1 open / -1 close)."""
         if self.hparams.domain != "robot":
             raise ValueError("predict_action is for the robot IDM; this one is domain='go'")
@@ -161,8 +193,13 @@ class IDMModule(L.LightningModule):
         return out
 
     @torch.no_grad()
-    def score(self, next_frame: torch.Tensor, codes: torch.Tensor, target: torch.Tensor,
-              current_frame: torch.Tensor | None = None) -> dict[str, float]:
+    def score(
+        self,
+        next_frame: torch.Tensor,
+        codes: torch.Tensor,
+        target: torch.Tensor,
+        current_frame: torch.Tensor | None = None,
+    ) -> dict[str, float]:
         """Metrics of one batch of inputs from anywhere (e.g. AR-generated frame and codes):
         Go ``move_accuracy``; robot ``mse_<dim>`` and ``gripper_accuracy``."""
         if self.hparams.domain == "go":
@@ -230,12 +267,15 @@ class IDMModule(L.LightningModule):
             return None
 
     def on_validation_epoch_end(self) -> None:
-        val: dict[str, Any] = {"loss": self.val_loss.compute().item(),
-                               "samples": int(self.val_loss.n.item())}
+        val: dict[str, Any] = {
+            "loss": self.val_loss.compute().item(),
+            "samples": int(self.val_loss.n.item()),
+        }
         if self.hparams.domain == "go":
             val["move_accuracy_true_next_frame"] = self.acc.compute().item()
-            val["reader_accuracy"] = (self.reader_acc.compute().item()
-                                      if self.reader_acc.n.item() else None)
+            val["reader_accuracy"] = (
+                self.reader_acc.compute().item() if self.reader_acc.n.item() else None
+            )
             self.log("val/move_acc", val["move_accuracy_true_next_frame"])
             if self._reader_note is not None:
                 val["reader_note"] = self._reader_note
@@ -283,8 +323,13 @@ class IDMModule(L.LightningModule):
         path.write_text(json.dumps(record, indent=1))
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.AdamW(self.parameters(), lr=self.hparams.lr,
-                                 weight_decay=self.hparams.weight_decay)
+        fused = self.device.type in ("cpu", "cuda")  # one kernel per step: ~6x faster on CPU
+        return torch.optim.AdamW(
+            self.parameters(),
+            lr=self.hparams.lr,
+            weight_decay=self.hparams.weight_decay,
+            fused=fused or None,
+        )
 
 
 def load_idm(path: Path | str, map_location: str = "cpu") -> IDMModule:

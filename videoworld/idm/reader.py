@@ -39,13 +39,17 @@ def _hwc_uint8(frames: torch.Tensor) -> np.ndarray:
     return np.ascontiguousarray(frames.detach().cpu().permute(0, 2, 3, 1).numpy())
 
 
-def reader_moves(frames_t: torch.Tensor, frames_next: torch.Tensor,
-                 board_size: int = 9) -> torch.Tensor:
+def reader_moves(
+    frames_t: torch.Tensor, frames_next: torch.Tensor, board_size: int = 9
+) -> torch.Tensor:
     """Move classes read off two batches of rendered frames [B, 3, S, S] -> long [B].
 
     Raises ``ValueError`` (from the renderer) when S is too small to hold the board."""
     from videoworld.go.render import get_renderer
 
     reader = get_renderer(frames_t.shape[-1], board_size)
-    before, after = reader.read_many(_hwc_uint8(frames_t)), reader.read_many(_hwc_uint8(frames_next))
+    before, after = (
+        reader.read_many(_hwc_uint8(frames_t)),
+        reader.read_many(_hwc_uint8(frames_next)),
+    )
     return torch.tensor([move_from_grids(b, a) for b, a in zip(before, after)], dtype=torch.long)

@@ -25,8 +25,10 @@ class LDMData(ShardDataModule):
         split = split or self.hparams.train_split
         manifest = self.manifest(split)
         if "H" not in manifest:
-            raise KeyError(f"{self.split_dir('frames', split)}/manifest.json has no field 'H' (frames after "
-                           f"the first in a clip): re-run '{self.make_target}'")
+            raise KeyError(
+                f"{self.split_dir('frames', split)}/manifest.json has no field 'H' (frames after "
+                f"the first in a clip): re-run '{self.make_target}'"
+            )
         return int(manifest["H"])
 
     def check_clip(self, H: int, image_size: int, split: str | None = None) -> None:
@@ -36,10 +38,14 @@ class LDMData(ShardDataModule):
         data_H = self.recipe_H(split)
         where = self.split_dir("frames", split)
         if data_H != H:
-            raise ValueError(f"LDM is configured with H={H} but the clips in {where} have H={data_H} "
-                             f"(1+{data_H} frames): set model.init_args.H: {data_H}, or re-make the "
-                             f"data with H={H}")
+            raise ValueError(
+                f"LDM is configured with H={H} but the clips in {where} have H={data_H} "
+                f"(1+{data_H} frames): set model.init_args.H: {data_H}, or re-make the "
+                f"data with H={H}"
+            )
         size = manifest.get("image_size")
         if size is not None and int(size) != image_size:
-            raise ValueError(f"LDM is configured with image_size={image_size} but the frames in {where} "
-                             f"are {size} px: set model.init_args.image_size: {size}")
+            raise ValueError(
+                f"LDM is configured with image_size={image_size} but the frames in {where} "
+                f"are {size} px: set model.init_args.image_size: {size}"
+            )

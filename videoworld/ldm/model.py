@@ -35,13 +35,25 @@ from vector_quantize_pytorch import FSQ
 class CausalConv3d(nn.Module):
     """A 3D convolution padded in time with ``dilation * (kt - 1)`` zero frames in front only."""
 
-    def __init__(self, c_in: int, c_out: int, kernel: tuple[int, int, int], stride: tuple[int, int, int] = (1, 1, 1),
-                 dilation: int = 1) -> None:
+    def __init__(
+        self,
+        c_in: int,
+        c_out: int,
+        kernel: tuple[int, int, int],
+        stride: tuple[int, int, int] = (1, 1, 1),
+        dilation: int = 1,
+    ) -> None:
         super().__init__()
         kt, kh, kw = kernel
         self.time_pad = dilation * (kt - 1)
-        self.conv = nn.Conv3d(c_in, c_out, kernel, stride=stride, dilation=(dilation, 1, 1),
-                              padding=(0, (kh - 1) // 2, (kw - 1) // 2))
+        self.conv = nn.Conv3d(
+            c_in,
+            c_out,
+            kernel,
+            stride=stride,
+            dilation=(dilation, 1, 1),
+            padding=(0, (kh - 1) // 2, (kw - 1) // 2),
+        )
 
     def forward(self, x: Tensor) -> Tensor:
         return self.conv(F.pad(x, (0, 0, 0, 0, self.time_pad, 0)))
@@ -66,8 +78,12 @@ class ResBlock(nn.Module):
     def __init__(self, channels: int, kt: int, dilation: int = 1) -> None:
         super().__init__()
         self.body = nn.Sequential(
-            FrameNorm(channels), nn.SiLU(), CausalConv3d(channels, channels, (kt, 3, 3), dilation=dilation),
-            FrameNorm(channels), nn.SiLU(), CausalConv3d(channels, channels, (kt, 3, 3), dilation=dilation),
+            FrameNorm(channels),
+            nn.SiLU(),
+            CausalConv3d(channels, channels, (kt, 3, 3), dilation=dilation),
+            FrameNorm(channels),
+            nn.SiLU(),
+            CausalConv3d(channels, channels, (kt, 3, 3), dilation=dilation),
         )
 
     def forward(self, x: Tensor) -> Tensor:
@@ -83,10 +99,16 @@ class Encoder(nn.Module):
 
     def __init__(self, channels: list[int], patch: int, kt: int, res_blocks: int) -> None:
         super().__init__()
-        layers: list[nn.Module] = [CausalConv3d(3, channels[0], (1, patch, patch), stride=(1, patch, patch))]
+        layers: list[nn.Module] = [
+            CausalConv3d(3, channels[0], (1, patch, patch), stride=(1, patch, patch))
+        ]
         layers += [ResBlock(channels[0], kt) for _ in range(res_blocks)]
         for c_in, c_out in zip(channels[:-1], channels[1:]):
-            layers += [FrameNorm(c_in), nn.SiLU(), CausalConv3d(c_in, c_out, (kt, 4, 4), stride=(1, 2, 2))]
+            layers += [
+                FrameNorm(c_in),
+                nn.SiLU(),
+                CausalConv3d(c_in, c_out, (kt, 4, 4), stride=(1, 2, 2)),
+            ]
             layers += [ResBlock(c_out, kt) for _ in range(res_blocks)]
         layers += [FrameNorm(channels[-1])]
         self.layers = nn.Sequential(*layers)
@@ -109,8 +131,12 @@ class QueryFormer(nn.Module):
         self.norm_q, self.norm_kv = nn.LayerNorm(dim), nn.LayerNorm(dim)
         self.to_q, self.to_k, self.to_v = (nn.Linear(dim, dim) for _ in range(3))
         self.to_out = nn.Linear(dim, dim)
-        self.mlp = nn.Sequential(nn.LayerNorm(dim), nn.Linear(dim, mlp_ratio * dim), nn.GELU(),
-                                 nn.Linear(mlp_ratio * dim, dim))
+        self.mlp = nn.Sequential(
+            nn.LayerNorm(dim),
+            nn.Linear(dim, mlp_ratio * dim),
+            nn.GELU(),
+            nn.Linear(mlp_ratio * dim, dim),
+        )
         # step h (1-based) may see frames 0..h: allowed[h-1, t] = t <= h
         allowed = torch.arange(1 + H)[None, :] <= torch.arange(1, H + 1)[:, None]
         self.register_buffer("allowed", allowed, persistent=False)
@@ -118,7 +144,9 @@ class QueryFormer(nn.Module):
     def forward(self, f: Tensor) -> Tensor:
         b, _, t, gh, gw = f.shape
         if t > 1 + self.H:
-            raise ValueError(f"LDM got a clip of {t} frames; it was built for at most 1+H = {1 + self.H}")
+            raise ValueError(
+                f"LDM got a clip of {t} frames; it was built for at most 1+H = {1 + self.H}"
+            )
         h = t - 1
         tokens = self.norm_kv(rearrange(f, "b c t y x -> b t (y x) c"))
         key = tokens + self.image_pe[None, None] + self.frame_pe[None, :t, None]
@@ -138,21 +166,41 @@ class Decoder(nn.Module):
     latent grid with time dilations ``mid_dilations`` (they give the last frame the temporal
     reach back to the first frame's features), nearest x2 up-scales with causal convolutions, and
     a last causal convolution to ``3 * patch^2`` channels rearranged into pixels (depth to
-    space)."""
+    space). With ``temporal_cumsum`` the output of time t is the sum of the last layer's outputs at
+    times 0..t (a parameter-free causal layer, not in Alg. 1): time 0 draws the first frame and
+    each later time only the change its code brings, so copying the first frame is the starting
+    point instead of something to learn."""
 
-    def __init__(self, channels: list[int], patch: int, kt: int, res_blocks: int, mid_dilations: list[int],
-                 grid: int, position_embedding: bool) -> None:
+    def __init__(
+        self,
+        channels: list[int],
+        patch: int,
+        kt: int,
+        res_blocks: int,
+        mid_dilations: list[int],
+        grid: int,
+        position_embedding: bool,
+        temporal_cumsum: bool,
+    ) -> None:
         super().__init__()
         top = channels[-1]
-        self.patch = patch
+        self.patch, self.temporal_cumsum = patch, temporal_cumsum
         self.pe = nn.Parameter(torch.zeros(top, 1, grid, grid)) if position_embedding else None
         self.mid = nn.Sequential(*(ResBlock(top, kt, dilation=d) for d in mid_dilations))
         layers: list[nn.Module] = []
         for c_in, c_out in zip(channels[::-1][:-1], channels[::-1][1:]):
-            layers += [FrameNorm(c_in), nn.SiLU(), nn.Upsample(scale_factor=(1, 2, 2), mode="nearest"),
-                       CausalConv3d(c_in, c_out, (kt, 3, 3))]
+            layers += [
+                FrameNorm(c_in),
+                nn.SiLU(),
+                nn.Upsample(scale_factor=(1, 2, 2), mode="nearest"),
+                CausalConv3d(c_in, c_out, (kt, 3, 3)),
+            ]
             layers += [ResBlock(c_out, kt) for _ in range(res_blocks)]
-        layers += [FrameNorm(channels[0]), nn.SiLU(), CausalConv3d(channels[0], 3 * patch * patch, (1, 3, 3))]
+        layers += [
+            FrameNorm(channels[0]),
+            nn.SiLU(),
+            CausalConv3d(channels[0], 3 * patch * patch, (1, 3, 3)),
+        ]
         self.up = nn.Sequential(*layers)
 
     def forward(self, z: Tensor, first_f: Tensor) -> Tensor:
@@ -162,6 +210,8 @@ class Decoder(nn.Module):
         if self.pe is not None:
             x = x + self.pe
         x = self.up(self.mid(x))
+        if self.temporal_cumsum:  # frame t = the sum of the outputs at times 0..t (still causal)
+            x = x.cumsum(dim=2)
         return rearrange(x, "b (c p q) t y x -> b c t (y p) (x q)", p=self.patch, q=self.patch)
 
 
@@ -183,17 +233,32 @@ class LatentDynamicsModel(nn.Module):
         decoder_pe: add a learned position embedding to the decoder input (not in Alg. 1: the
             broadcast codes carry no position, which the decoder then has to find from the
             first frame's features alone).
+        temporal_cumsum: frame t is the running sum over time of the decoder's last layer (not
+            in Alg. 1; see :class:`Decoder`).
     """
 
-    def __init__(self, H: int = 5, image_size: int = 64, patch: int = 4, channels: tuple[int, ...] = (32, 64),
-                 levels: tuple[int, ...] = (8, 5, 5, 5), kt: int = 3, res_blocks: int = 1,
-                 mid_dilations: tuple[int, ...] = (1, 2), heads: int = 4, decoder_pe: bool = False) -> None:
+    def __init__(
+        self,
+        H: int = 5,
+        image_size: int = 64,
+        patch: int = 4,
+        channels: tuple[int, ...] = (32, 64),
+        levels: tuple[int, ...] = (8, 5, 5, 5),
+        kt: int = 3,
+        res_blocks: int = 1,
+        mid_dilations: tuple[int, ...] = (1, 2),
+        heads: int = 4,
+        decoder_pe: bool = False,
+        temporal_cumsum: bool = False,
+    ) -> None:
         super().__init__()
         channels, levels = list(channels), list(levels)
         scale = patch * 2 ** (len(channels) - 1)
         if image_size % scale:
-            raise ValueError(f"image_size {image_size} is not divisible by patch * 2^(len(channels) - 1) = "
-                             f"{scale} (a x2 down-scale per entry of channels after the first)")
+            raise ValueError(
+                f"image_size {image_size} is not divisible by patch * 2^(len(channels) - 1) = "
+                f"{scale} (a x2 down-scale per entry of channels after the first)"
+            )
         dim = channels[-1]
         if dim % heads:
             raise ValueError(f"code width channels[-1] = {dim} is not divisible by heads = {heads}")
@@ -201,11 +266,22 @@ class LatentDynamicsModel(nn.Module):
         self.encoder = Encoder(channels, patch, kt, res_blocks)
         self.qformer = QueryFormer(H, dim, self.grid, heads)
         self.fsq = FSQ(levels=levels, dim=dim)
-        self.decoder = Decoder(channels, patch, kt, res_blocks, list(mid_dilations), self.grid, decoder_pe)
+        self.decoder = Decoder(
+            channels,
+            patch,
+            kt,
+            res_blocks,
+            list(mid_dilations),
+            self.grid,
+            decoder_pe,
+            temporal_cumsum,
+        )
         reach = 1 + sum(m.time_pad for m in self.decoder.modules() if isinstance(m, CausalConv3d))
         if reach < 1 + H:
-            raise ValueError(f"the decoder's temporal reach is {reach} frames < 1+H = {1 + H}: the last "
-                             f"frame could not see the first frame's features; add or widen mid_dilations")
+            raise ValueError(
+                f"the decoder's temporal reach is {reach} frames < 1+H = {1 + H}: the last "
+                f"frame could not see the first frame's features; add or widen mid_dilations"
+            )
 
     @property
     def num_codes(self) -> int:

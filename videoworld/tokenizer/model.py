@@ -59,7 +59,9 @@ class TokenizerConfig:
             )
         for width in [self.channels * m for m in self.channel_mult]:
             if width % self.norm_groups:
-                raise ValueError(f"stage width {width} is not divisible by norm_groups {self.norm_groups}")
+                raise ValueError(
+                    f"stage width {width} is not divisible by norm_groups {self.norm_groups}"
+                )
 
 
 def _norm(channels: int, groups: int) -> nn.GroupNorm:
@@ -115,7 +117,10 @@ class Decoder(nn.Module):
         ]
         for cin, cout in zip(widths[:0:-1], widths[-2::-1]):
             layers += [ResBlock(cin, cin, cfg.norm_groups) for _ in range(cfg.num_res_blocks)]
-            layers += [nn.Upsample(scale_factor=2, mode="nearest"), nn.Conv2d(cin, cout, 3, padding=1)]
+            layers += [
+                nn.Upsample(scale_factor=2, mode="nearest"),
+                nn.Conv2d(cin, cout, 3, padding=1),
+            ]
         layers += [_norm(widths[0], cfg.norm_groups), nn.SiLU()]
         self.net = nn.Sequential(*layers)
         self.conv_out = nn.Conv2d(widths[0], 3, 3, padding=1)

@@ -147,7 +147,9 @@ class TokenizerModule(L.LightningModule):
             loss = loss + weight * gan_loss + disc_loss
             logs.update({"train/gan_loss": gan_loss, "train/gan_weight": weight,
                          "train/disc_loss": disc_loss})  # fmt: skip
-        usage, perplexity = codebook_stats(torch.bincount(ids.flatten(), minlength=self.codebook_size))
+        usage, perplexity = codebook_stats(
+            torch.bincount(ids.flatten(), minlength=self.codebook_size)
+        )
         unit_rec = ((rec.detach().float() + 1) / 2).clamp(0, 1)
         logs.update({
             "train/loss": loss,
@@ -167,14 +169,18 @@ class TokenizerModule(L.LightningModule):
         groups = [{"params": self.net.parameters()}]
         if self.disc is not None:
             groups.append({"params": self.disc.parameters()})
-        opt = torch.optim.AdamW(groups, lr=hp.lr, betas=tuple(hp.betas), weight_decay=hp.weight_decay)
+        opt = torch.optim.AdamW(
+            groups, lr=hp.lr, betas=tuple(hp.betas), weight_decay=hp.weight_decay
+        )
         total = max(int(self.trainer.estimated_stepping_batches), 1) if self.trainer else 1
 
         def schedule(step: int) -> float:
             if step < hp.warmup_steps:
                 return (step + 1) / hp.warmup_steps
             progress = min((step - hp.warmup_steps) / max(total - hp.warmup_steps, 1), 1.0)
-            return hp.min_lr_ratio + (1 - hp.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress))
+            return hp.min_lr_ratio + (1 - hp.min_lr_ratio) * 0.5 * (
+                1 + math.cos(math.pi * progress)
+            )
 
         sched = torch.optim.lr_scheduler.LambdaLR(opt, schedule)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
@@ -238,6 +244,7 @@ class TokenizerModule(L.LightningModule):
         report = {
             "split": stage,
             "step": int(self.global_step),
+            "checkpoint": str(self.trainer.ckpt_path) if self.trainer.ckpt_path else None,
             "frames": int(counts.sum()) // (self.cfg.grid**2),
             "grid": list(self.grid),
             "levels": list(self.cfg.levels),
@@ -270,7 +277,9 @@ class TokenizerModule(L.LightningModule):
     def predict_step(self, batch: dict[str, Any], batch_idx: int) -> dict[str, np.ndarray]:
         """Clips ``frames [B, 1+H, 3, S, S]`` -> ``{"tokens.npy": uint16 [B, 1+H, h, w]}``."""
         if self.codebook_size > np.iinfo(np.uint16).max + 1:
-            raise ValueError(f"codebook of {self.codebook_size} ids does not fit tokens.npy (uint16)")
+            raise ValueError(
+                f"codebook of {self.codebook_size} ids does not fit tokens.npy (uint16)"
+            )
         frames = batch["frames"]
         if frames.ndim != 5:
             raise ValueError(f"predict needs clips [B, 1+H, 3, S, S], got {tuple(frames.shape)}")

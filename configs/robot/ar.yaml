@@ -1,0 +1,47 @@
+# ar (robot), CPU default: K = 6 steps of [instruction] <im_start> [16 tokens] <im_end>
+# (<act_start> [H codes] <act_end> per step unless ldm: none); words = every word of the training
+# phrasings of videoworld/envs/tasks.py (held-out phrasings' new words map to <unk>).
+seed_everything: 0
+trainer:
+  accelerator: cpu
+  precision: bf16-mixed
+  max_steps: 2000
+  val_check_interval: 250
+  check_val_every_n_epoch: null
+  limit_val_batches: 20
+  num_sanity_val_steps: 0
+  log_every_n_steps: 20
+  gradient_clip_val: 1.0
+  enable_progress_bar: false
+  logger:
+    class_path: lightning.pytorch.loggers.TensorBoardLogger
+    init_args: {save_dir: "${oc.env:VW_RUNS,runs}/robot", name: ar, version: ""}
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args:
+        dirpath: "${oc.env:VW_RUNS,runs}/robot/ar/checkpoints"
+        filename: best
+        monitor: val/loss
+        save_last: true
+        enable_version_counter: false
+model:
+  class_path: videoworld.ar.module.ARModule
+  init_args:
+    model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 192}
+    layout: {domain: robot, frame_vocab: 1000, code_vocab: 1000, H: 9, grid: [4, 4], steps: 6, max_words: 10, words: [block, blue, button, by, close, closed, down, drawer, green, handle, in, it, led, left, light, lightbulb, move, "off", "on", open, pink, press, pull, push, pushing, red, right, switch, the, to, turn, up, yellow]}
+    optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
+    predict: codes+video
+    ldm: codes
+    constrained_loss: true
+    tokenizer_ckpt: null   # the robot AR logs no image strips; the eval decodes with its tokenizer_ckpt
+    image_every_n_steps: 0
+    gen_val_batches: 0
+data:
+  class_path: videoworld.ar.robot_data.ARRobotData
+  init_args:
+    data_dir: "${oc.env:VW_DATA,data}/robot"
+    batch_size: 16
+    num_workers: 0
+    shuffle_buffer: 2000
+    steps: 6
+    ldm: codes

@@ -1,0 +1,38 @@
+# Robot evaluation stage, CPU default (paper Sec. 4.3 / 5.3, Table 2): closed-loop rollouts of the
+# scripted expert, the action-supervised oracle, the video-only transformer and VideoWorld on the 12
+# tabletop tasks, at most 360 steps each, from seeds no training/val episode used. 10 rollouts per
+# task (60 Push, 20 Open/Close, 40 Turn on/off per agent: +-6 to +-11 points at 95%; the paper tier
+# uses 1000). `make eval DOMAIN=robot` / `videoworld eval robot`.
+seed_everything: 0
+trainer:
+  accelerator: cpu
+  devices: 1
+  precision: 32-true
+  logger:
+    class_path: lightning.pytorch.loggers.TensorBoardLogger
+    init_args: {save_dir: "${oc.env:VW_RUNS,runs}/robot", name: eval, version: ""}
+  enable_checkpointing: false
+  enable_model_summary: false
+  enable_progress_bar: false
+model:
+  class_path: videoworld.evaluate.robot_module.RobotEvalModule
+  init_args:
+    agents: [expert, oracle, video-only, videoworld]
+    ar_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar/checkpoints/best.ckpt"
+    video_only_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar_video_only/checkpoints/best.ckpt"
+    oracle_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar_oracle/checkpoints/best.ckpt"
+    idm_ckpt: "${oc.env:VW_RUNS,runs}/robot/idm/checkpoints/best.ckpt"
+    ldm_ckpt: "${oc.env:VW_RUNS,runs}/robot/ldm/checkpoints/best.ckpt"
+    tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/robot/tokenizer/checkpoints/best.ckpt"
+    max_steps: 360
+    videos_per_group: 1
+    temperature: 0.0
+    report: "${oc.env:VW_RUNS,runs}/robot/report.md"
+data:
+  class_path: videoworld.evaluate.robot_data.RobotEvalData
+  init_args:
+    data_dir: "${oc.env:VW_DATA,data}/robot"
+    rollouts_per_task: 10
+    rollouts_per_batch: 10
+    instruction_splits: [train, heldout]
+    first_seed: 100000000

@@ -1,0 +1,55 @@
+# Tokenizer (paper Sec. 3.1), robot CPU default: 64 px static-camera frames -> 4x4 tokens of 1000 ids.
+seed_everything: 0
+trainer:
+  accelerator: cpu
+  devices: 1
+  precision: bf16-mixed
+  max_steps: 1500
+  val_check_interval: 500
+  check_val_every_n_epoch: null
+  num_sanity_val_steps: 0
+  log_every_n_steps: 20
+  gradient_clip_val: 1.0
+  enable_progress_bar: false
+  logger:
+    class_path: lightning.pytorch.loggers.TensorBoardLogger
+    init_args: {save_dir: "${oc.env:VW_RUNS,runs}/robot", name: tokenizer, version: ""}
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args:
+        dirpath: "${oc.env:VW_RUNS,runs}/robot/tokenizer/checkpoints"
+        filename: best
+        monitor: val/loss
+        save_last: true
+        enable_version_counter: false
+    - class_path: videoworld.data.export.MirrorShardWriter
+      init_args: {output: tokens, source: frames, recipe: tokenizer export}
+model:
+  class_path: videoworld.tokenizer.module.TokenizerModule
+  init_args:
+    image_size: 64
+    grid: 4
+    levels: [8, 5, 5, 5]
+    channels: 32
+    channel_mult: [1, 2, 2, 4]
+    num_res_blocks: 1
+    norm_groups: 8
+    recon_loss: l1
+    adv_weight: 0.0
+    lr: 0.002
+    weight_decay: 0.0
+    betas: [0.9, 0.99]
+    warmup_steps: 100
+    min_lr_ratio: 0.05
+    image_every_n_steps: 250
+    num_images: 8
+    board_reader: null
+data:
+  class_path: videoworld.tokenizer.data.TokenizerData
+  init_args:
+    data_dir: "${oc.env:VW_DATA,data}/robot"
+    batch_size: 16
+    frames_per_clip: 2
+    go_symmetry: false
+    num_workers: 0
+    shuffle_buffer: 1000

@@ -1,0 +1,224 @@
+"""AR transformer invariants: causal mask, KV cache == full recompute, constrained decoding, the
+sequence layouts, and overfitting one batch (plain nn.Module and the module's loss, no trainer)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from videoworld.ar.config import LayoutConfig, OptimConfig
+from videoworld.ar.generate import Sampling, generate
+from videoworld.ar.model import Transformer, TransformerConfig
+from videoworld.ar.module import ARModule
+from videoworld.ar.vocab import (
+    ACT_END,
+    ACT_START,
+    CODE,
+    FRAME,
+    IM_END,
+    IM_START,
+    INSTR,
+    NUM_SPECIALS,
+    SPECIAL,
+    GoLayout,
+    RobotLayout,
+    Vocab,
+    WordVocab,
+)
+
+TINY = TransformerConfig(d_model=32, n_layers=2, n_heads=2, max_seq_len=128)
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Tiny models run ~20x faster on one thread than on two busy cores (no spinning threads)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def _net(vocab_size: int = 60, num_words: int = 0) -> Transformer:
+    torch.manual_seed(0)
+    return Transformer(TINY, vocab_size, num_words, INSTR).eval()
+
+
+def test_causal_mask_later_tokens_do_not_change_earlier_logits():
+    net = _net()
+    ids = torch.randint(0, 60, (2, 20))
+    changed = ids.clone()
+    changed[:, 12:] = torch.randint(0, 60, (2, 8))
+    with torch.no_grad():
+        a, b = net.logits(net(ids)), net.logits(net(changed))
+    torch.testing.assert_close(a[:, :12], b[:, :12])
+    assert not torch.allclose(a[:, 12:], b[:, 12:])
+
+
+def test_kv_cache_logits_equal_full_recompute():
+    net = _net()
+    ids = torch.randint(0, 60, (3, 24))
+    with torch.no_grad():
+        full = net.logits(net(ids))
+        cache = net.new_cache()
+        parts = [net(ids[:, :10], cache=cache)]  # prefill
+        parts += [net(ids[:, i : i + 1], cache=cache) for i in range(10, 16)]  # one at a time
+        parts.append(net(ids[:, 16:], cache=cache))  # a block after a cached prefix
+        cached = net.logits(torch.cat(parts, dim=1))
+    torch.testing.assert_close(cached, full, atol=1e-5, rtol=1e-4)
+
+
+def test_generate_with_cache_equals_recompute():
+    vocab = Vocab(frame_vocab=20, code_vocab=10)
+    layout = GoLayout(vocab, H=3, tokens_per_frame=4, predict="codes+video")
+    net = _net(vocab.size)
+    prefix = layout.prefix(torch.randint(0, 20, (4, 2, 2)).flatten(1))
+    a = generate(net, prefix, layout.template(), use_cache=True)
+    b = generate(net, prefix, layout.template(), use_cache=False)
+    assert torch.equal(a, b)
+
+
+@pytest.mark.parametrize(
+    "sampling", [Sampling(), Sampling(temperature=2.0), Sampling(temperature=1.5, top_k=3)]
+)
+def test_constrained_decoding_stays_in_range(sampling):
+    vocab = Vocab(frame_vocab=20, code_vocab=10)
+    layout = GoLayout(vocab, H=3, tokens_per_frame=4, predict="codes+video")
+    net = _net(vocab.size)
+    with torch.no_grad():  # make the unconstrained argmax a special id everywhere
+        net.embed.weight[:NUM_SPECIALS] *= 50
+    prefix = layout.prefix(torch.randint(0, 20, (64, 4)))
+    out = generate(
+        net, prefix, layout.template(), sampling, generator=torch.Generator().manual_seed(0)
+    )
+    kinds = layout.kinds[layout.prefix_len :]
+    forced = torch.tensor([ACT_START, ACT_END, IM_START, IM_END])
+    assert torch.equal(out[:, kinds == SPECIAL][0], forced)
+    assert torch.equal(vocab.kind_of(out), kinds.expand_as(out))
+    frames, codes = out[:, kinds == FRAME], out[:, kinds == CODE]
+    assert frames.min() >= vocab.frame_offset and frames.max() < vocab.code_offset
+    assert codes.min() >= vocab.code_offset and codes.max() < vocab.size
+    if sampling.temperature > 0:
+        assert len(codes.unique()) > 1  # really sampling
+
+
+def test_go_layout_sequence_and_loss_mask():
+    vocab = Vocab(frame_vocab=20, code_vocab=10)
+    tokens, codes = torch.randint(0, 20, (2, 3, 2, 2)), torch.randint(0, 10, (2, 2))
+    full = GoLayout(vocab, H=2, tokens_per_frame=4, predict="codes+video")
+    ids = full.build(tokens.flatten(2), codes)
+    assert ids.shape == (2, full.seq_len) and full.seq_len == 6 + 4 + 6
+    assert ids[0, :6].tolist() == [
+        IM_START,
+        *(tokens[0, 0].flatten() + vocab.frame_offset).tolist(),
+        IM_END,
+    ]
+    assert ids[0, 6:10].tolist() == [ACT_START, *(codes[0] + vocab.code_offset).tolist(), ACT_END]
+    mask = full.loss_mask()
+    assert not mask[:5].any() and mask[5:].all()  # no loss on the first image
+    assert GoLayout(vocab, 2, 4, "codes").seq_len == 10  # stops after <act_end>
+    video = GoLayout(Vocab(20, 0), 2, 4, "video")
+    assert video.seq_len == 12 and video.build(tokens.flatten(2)).max() < video.vocab.size == 27
+
+
+def test_robot_layout_instruction_history_and_generation():
+    vocab = Vocab(frame_vocab=20, code_vocab=10)
+    layout = RobotLayout(vocab, H=2, tokens_per_frame=4, steps=3, predict="codes+video")
+    tokens, codes = torch.randint(0, 20, (2, 3, 4)), torch.randint(0, 10, (2, 3, 2))
+    ids = layout.build(tokens, codes)
+    assert ids.shape == (2, 3 * 11) and (ids[:, ::11] == INSTR).all()
+    mask = layout.loss_mask()
+    assert not mask[: layout.prefix_len - 1].any()
+    assert not mask[(ids[0, 1:] == INSTR)].any()  # <instr> is never a target
+    assert not RobotLayout(vocab, 2, 4, 3, "codes").loss_mask()[layout.kinds[1:] == FRAME].any()
+
+    words = WordVocab.build(["push the red block", "open the drawer"])
+    assert words.encode(["push the blue drawer"])[0, :4].tolist() == [
+        words.index["push"],
+        words.index["the"],
+        WordVocab.UNK,
+        words.index["drawer"],
+    ]
+    net = _net(vocab.size, num_words=len(words))
+    a = net(ids, words=words.encode(["push the red block"] * 2))
+    b = net(ids, words=words.encode(["open the drawer"] * 2))
+    assert not torch.allclose(a, b)  # the instruction reaches the model
+
+    prefix = layout.prefix(tokens[:, :2], codes[:, :1])
+    assert torch.equal(prefix, ids[:, : 11 + layout.prefix_len])
+    out = generate(net, prefix, layout.template(), words=words.encode(["open the drawer"] * 2))
+    res = layout.split_generated(out)
+    assert res["codes"].shape == (2, 2) and res["next_tokens"].shape == (2, 4)
+    assert (
+        res["codes"].max() < 10 and res["next_tokens"].max() < 20 and res["next_tokens"].min() >= 0
+    )
+
+
+def test_robot_module_trains_and_generates_on_synthetic_steps():
+    layout = LayoutConfig(
+        domain="robot",
+        frame_vocab=30,
+        code_vocab=12,
+        H=2,
+        grid=(2, 2),
+        cameras=2,
+        steps=3,
+        words=("open", "the", "drawer", "push"),
+    )
+    module = ARModule(model=TINY, layout=layout, optim=OptimConfig(lr=1e-3, warmup_steps=1))
+    batch = {
+        "tokens": torch.randint(0, 30, (4, 3, 2, 2, 2)),
+        "codes": torch.randint(0, 12, (4, 3, 2)),
+        "instruction": ["open the drawer", "push it", "open", "the drawer"],
+    }
+    loss, logs = module.loss(batch)
+    loss.backward()
+    assert torch.isfinite(loss) and module.net.instr.weight.grad.abs().sum() > 0
+    out = module.generate_step(batch["tokens"][:, :2], batch["codes"][:, :1], batch["instruction"])
+    assert out["codes"].shape == (4, 2) and out["next_tokens"].shape == (4, 8)
+
+
+@pytest.mark.parametrize("constrained", [True, False])
+def test_overfit_one_batch(constrained):
+    """40 AdamW steps on one batch: the loss must fall by a factor of at least 10."""
+    torch.manual_seed(0)
+    layout = LayoutConfig(frame_vocab=30, code_vocab=10, H=2, grid=(2, 2))
+    module = ARModule(
+        model=TransformerConfig(d_model=32, n_layers=2, n_heads=2, max_seq_len=32),
+        layout=layout,
+        constrained_loss=constrained,
+    )
+    batch = {"tokens": torch.randint(0, 30, (4, 3, 2, 2)), "codes": torch.randint(0, 10, (4, 2))}
+    opt = torch.optim.AdamW(module.parameters(), lr=1e-2)
+    first = None
+    for _ in range(40):
+        loss, logs = module.loss(batch)
+        first = first if first is not None else loss.item()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert loss.item() < first / 10, (first, loss.item())
+    assert logs["acc_frame"] > 0.95 and logs["acc_code"] > 0.95
+    out = module.generate_move(batch["tokens"][:, 0])  # greedy decoding reproduces the batch
+    assert (out["codes"] == batch["codes"]).float().mean() > 0.9
+    assert (out["next_tokens"] == batch["tokens"][:, 1]).float().mean() > 0.9
+
+
+def test_module_errors_name_the_fix():
+    with pytest.raises(ValueError, match="predict: video"):
+        ARModule(model=TINY, ldm="none")
+    module = ARModule(
+        model=TINY, layout=LayoutConfig(frame_vocab=10, code_vocab=10, H=2, grid=(2, 2))
+    )
+    with pytest.raises(ValueError, match="frame_vocab"):
+        module.loss(
+            {"tokens": torch.full((1, 3, 2, 2), 10), "codes": torch.zeros(1, 2, dtype=torch.long)}
+        )
+    with pytest.raises(ValueError, match="layout.H"):
+        module.loss(
+            {
+                "tokens": torch.zeros(1, 3, 2, 2, dtype=torch.long),
+                "codes": torch.zeros(1, 5, dtype=torch.long),
+            }
+        )
+    with pytest.raises(FileNotFoundError, match="make tokenizer"):
+        ARModule(model=TINY, tokenizer_ckpt="/nonexistent/best.ckpt")

@@ -1,0 +1,53 @@
+"""One end-to-end smoke pipeline: `make all TIER=smoke` chains every Go stage through real
+checkpoints and shards (data -> tokenizer -> LDM -> AR + video-only -> IDM -> eval), and a second
+`make all` is a no-op."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def smoke_pipeline(tmp_path_factory) -> dict[str, Path]:
+    base = tmp_path_factory.mktemp("pipeline")
+    env = dict(os.environ, VW_DATA=str(base / "data"), VW_RUNS=str(base / "runs"))
+    out = subprocess.run(["make", "--no-print-directory", "all", "TIER=smoke"], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-4000:]
+    return {"data": base / "data" / "go", "runs": base / "runs" / "go", "env": env, "log": out.stdout}
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_smoke_chain_writes_every_artifact(smoke_pipeline):
+    runs, data = smoke_pipeline["runs"], smoke_pipeline["data"]
+    for stage in ("tokenizer", "ldm", "ar", "ar_video_only", "idm"):
+        assert (runs / stage / "checkpoints" / "best.ckpt").is_file(), stage
+        assert (runs / stage / "config.yaml").is_file(), stage
+    for derived in ("tokens", "codes"):
+        for split in ("train", "val", "test"):
+            manifest = json.loads((data / derived / split / "manifest.json").read_text())
+            frames = json.loads((data / "frames" / split / "manifest.json").read_text())
+            assert manifest["shard_counts"] == frames["shard_counts"], (derived, split)
+    report = (runs / "report.md").read_text()
+    assert "Best-Action Acc" in report and "videoworld" in report
+    results = json.loads((runs / "report.json").read_text())
+    assert results["offline"]["videoworld"]["positions"] > 0
+    assert results["arena"]["games"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_second_make_all_is_a_noop(smoke_pipeline):
+    dry = subprocess.run(["make", "--no-print-directory", "-n", "all", "TIER=smoke"], cwd=ROOT,
+                         env=smoke_pipeline["env"], capture_output=True, text=True, timeout=120)
+    assert dry.returncode == 0, dry.stderr
+    for command in ("videoworld fit", "videoworld predict", "videoworld test", "go_shards"):
+        assert command not in dry.stdout, dry.stdout

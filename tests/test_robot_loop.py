@@ -1,0 +1,85 @@
+"""Robot closed loop (issue 10): the AR robot data's K-step windows, the evaluation's seeds and
+summaries, and one smoke closed loop end to end through real smoke-tier checkpoints.
+
+The end-to-end test writes a tiny robot dataset (one task, 32 px, H = 2, a clip every step) with
+``data_recipes/robot_demos.py``, trains every robot smoke stage through the real CLI
+(``videoworld fit|predict --config configs/robot/smoke/<stage>.yaml``) and runs
+``videoworld test --config configs/robot/smoke/eval.yaml`` (a few closed-loop steps per agent).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from videoworld.ar.robot_data import ARRobotData, OracleRobotData, _windows, windows_in
+from videoworld.evaluate.robot_module import summarise
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "configs" / "robot" / "smoke"
+
+
+def test_windows_stay_inside_an_episode():
+    clips = [{"__key__": f"e{e:06d}_t{t:04d}", "__shard__": "s", "__index__": i}
+             for i, (e, t) in enumerate([(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (2, 0)])]
+    wins = list(_windows(iter(clips), steps=2, every=1))
+    keys = [[p["__key__"] for p in w["parts"]] for w in wins]
+    assert keys == [["e000000_t0000", "e000000_t0001"], ["e000000_t0001", "e000000_t0002"],
+                    ["e000001_t0000", "e000001_t0001"]]
+    assert [windows_in(n, 2, 1) for n in (3, 2, 1)] == [2, 1, 0]
+
+
+def test_ar_robot_data_is_label_free():
+    assert ARRobotData.label_free and "meta.json" not in str(ARRobotData(ldm="codes").sources)
+    assert not OracleRobotData.label_free  # the oracle baseline reads actions on purpose
+
+
+def test_summary_splits_groups_and_phrasings():
+    recs = [{"agent": "a", "task": "open_drawer", "group": "open_close", "instruction_split": s, "success": ok}
+            for s, ok in (("train", True), ("train", False), ("heldout", True))]
+    res = summarise(recs)["a"]
+    assert res["groups"]["open_close"] == {"success": pytest.approx(2 / 3), "n": 3}
+    assert res["splits"]["train"]["success"] == 0.5 and res["splits"]["heldout"]["success"] == 1.0
+
+
+@pytest.fixture(scope="module")
+def robot_root(tmp_path_factory) -> Path:
+    from data_recipes.robot_demos import main as demos
+
+    root = tmp_path_factory.mktemp("robot")
+    demos(["--out", str(root / "data" / "robot"), "--tasks", "open_drawer", "--train-episodes", "2",
+           "--val-episodes", "1", "--image-size", "32", "--H", "2", "--clip-every", "1", "--workers", "1",
+           "--episodes-per-shard", "1", "--quiet"])
+    return root
+
+
+def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
+    """Every robot smoke stage through the CLI, then a few closed-loop steps of one task."""
+    from videoworld.cli import main
+
+    monkeypatch.setenv("VW_DATA", str(robot_root / "data"))
+    monkeypatch.setenv("VW_RUNS", str(robot_root / "runs"))
+    runs = robot_root / "runs" / "robot"
+    quiet = ["--trainer.enable_progress_bar", "false"]
+    for stage, export in (("tokenizer", "tokens"), ("ldm", "codes")):
+        main(["fit", "--config", str(SMOKE / f"{stage}.yaml"), *quiet])
+        for split in ("train", "val"):
+            main(["predict", "--config", str(SMOKE / f"{stage}.yaml"), "--ckpt_path",
+                  str(runs / stage / "checkpoints" / "best.ckpt"), "--data.init_args.predict_split", split])
+        assert (robot_root / "data" / "robot" / export / "train" / "manifest.json").is_file()
+    for stage in ("ar", "ar_video_only", "ar_oracle", "idm"):
+        main(["fit", "--config", str(SMOKE / f"{stage}.yaml"), *quiet])
+        assert (runs / stage / "checkpoints" / "best.ckpt").is_file(), stage
+    main(["test", "--config", str(SMOKE / "eval.yaml")])
+    results = json.loads((runs / "eval" / "eval.json").read_text())
+    assert set(results["summary"]) == {"expert", "oracle", "video-only", "videoworld"}
+    for rec in results["rollouts"]:
+        assert rec["task"] == "open_drawer" and 1 <= rec["steps"] <= 6
+        assert rec["seed"] >= 100_000_000  # evaluation layouts are not the recipe's
+    assert {r["instruction_split"] for r in results["rollouts"]} == {"train", "heldout"}
+    report = (runs / "report.md").read_text()
+    assert "VideoWorld" in report and "56.2" in report  # ours beside the paper's Table 2
+    assert (runs / "robot_success.png").is_file()
+    assert list((runs / "eval" / "videos").glob("videoworld_open_close_*.mp4"))

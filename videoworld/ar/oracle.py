@@ -1,0 +1,133 @@
+"""The action-supervised "Transformer oracle" of the paper's Table 2 (a baseline, not a VideoWorld stage).
+
+Same Llama-style backbone as the AR stage (:class:`videoworld.ar.model.Transformer`), same robot
+sequence of K steps ``<instr> <im_start> [frame tokens] <im_end>`` (the layout of
+:class:`~videoworld.ar.vocab.RobotLayout` with ``predict: video``, i.e. without codes), but the
+training signal is the expert's action: a linear head on the hidden state at each step's
+``<im_end>`` regresses the 7-D relative action of that step (MSE on xyz/Euler, binary
+cross-entropy on the gripper, as the robot IDM). It reads action labels on every training
+episode (``OracleRobotData``): the upper reference that VideoWorld, trained without labels except
+for its small IDM subset, is compared against. Same config sizes and step budget as the AR.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import lightning as L
+import torch
+import torch.nn.functional as F
+from einops import rearrange
+from torch import nn
+
+from videoworld.ar.config import LayoutConfig, OptimConfig, as_dataclass
+from videoworld.ar.model import Transformer, TransformerConfig
+from videoworld.ar.vocab import IM_END, INSTR, RobotLayout, Vocab, WordVocab
+
+ACTION_DIM, GRIPPER = 7, 6
+
+
+class OracleModule(L.LightningModule):
+    """Action-supervised transformer oracle (Table 2's "Transformer oracle").
+
+    Args:
+        model: decoder sizes (use the AR config's).
+        layout: frame vocabulary, grid, K (``steps``) and instruction words (``code_vocab``/``H``
+            are ignored: no codes).
+        optim: AdamW and its warm-up/decay schedule (as the AR stage).
+        gripper_weight: weight of the gripper's binary cross-entropy against the MSE.
+    """
+
+    def __init__(self, model: TransformerConfig = TransformerConfig(), layout: LayoutConfig = LayoutConfig(domain="robot"),
+                 optim: OptimConfig = OptimConfig(), gripper_weight: float = 0.1) -> None:
+        super().__init__()
+        model, layout = as_dataclass(TransformerConfig, model), as_dataclass(LayoutConfig, layout)
+        optim = as_dataclass(OptimConfig, optim)
+        self.save_hyperparameters()
+        self.hparams.update(model=json.loads(json.dumps(asdict(model))), layout=json.loads(json.dumps(asdict(layout))),
+                            optim=json.loads(json.dumps(asdict(optim))))
+        if layout.domain != "robot":
+            raise ValueError(f"the oracle is a robot baseline: set layout.domain: robot (got {layout.domain!r})")
+        self.cfg, self.optim_cfg = layout, optim
+        self.vocab = Vocab(layout.frame_vocab, 0)
+        self.layout = RobotLayout(self.vocab, layout.H, layout.tokens_per_frame, layout.steps, "video")
+        if self.layout.seq_len > model.max_seq_len:
+            raise ValueError(f"sequences have {self.layout.seq_len} positions > model.max_seq_len {model.max_seq_len}")
+        self.words = WordVocab(layout.words)
+        self.net = Transformer(model, self.vocab.size, len(self.words), INSTR)
+        self.action_head = nn.Linear(model.d_model, ACTION_DIM)
+        # the <im_end> position of every step: its hidden state has seen the step's whole frame
+        self.register_buffer("act_pos", torch.tensor([i for i, f in enumerate(self.layout.forced) if f == IM_END]),
+                             persistent=False)
+
+    def forward(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
+        """``tokens`` [B, k, h, w] (k <= K) -> raw action outputs [B, k, 7] (gripper as a logit)."""
+        tokens = rearrange(tokens.to(self.device).long(), "b k ... -> b k (...)")
+        ids = self.layout.build(tokens)
+        words = self.words.encode(instruction, self.cfg.max_words).to(self.device)
+        hidden = self.net(ids, words=words)
+        pos = self.act_pos[: tokens.shape[1]]
+        return self.action_head(hidden[:, pos].float())
+
+    @torch.no_grad()
+    def predict_action(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
+        """History ``tokens`` [B, k, h, w] -> the action of its last step [B, 7] (gripper +-1)."""
+        was = self.training
+        self.eval()
+        out = self(tokens, instruction)[:, -1].clone()
+        self.train(was)
+        out[:, :GRIPPER] = out[:, :GRIPPER].clamp(-1, 1)
+        out[:, GRIPPER] = torch.where(out[:, GRIPPER] > 0, 1.0, -1.0)
+        return out
+
+    def loss(self, batch: dict) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        if int(batch["tokens"].max()) >= self.cfg.frame_vocab:
+            raise ValueError(f"frame token id {int(batch['tokens'].max())} >= layout.frame_vocab "
+                             f"{self.cfg.frame_vocab}: set layout.frame_vocab to the tokenizer's codebook_size")
+        out, target = self(batch["tokens"], batch["instruction"]), batch["actions"].float()
+        mse = F.mse_loss(out[..., :GRIPPER], target[..., :GRIPPER])
+        bce = F.binary_cross_entropy_with_logits(out[..., GRIPPER], (target[..., GRIPPER] > 0).float())
+        acc = ((out[..., GRIPPER] > 0) == (target[..., GRIPPER] > 0)).float().mean()
+        return mse + self.hparams.gripper_weight * bce, {"mse": mse.detach(), "bce": bce.detach(), "gripper_acc": acc}
+
+    def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
+        loss, logs = self.loss(batch)
+        bs = batch["tokens"].shape[0]
+        self.log("train/loss", loss, prog_bar=True, batch_size=bs)
+        self.log_dict({f"train/{k}": v for k, v in logs.items()}, batch_size=bs)
+        return loss
+
+    def validation_step(self, batch: dict, batch_idx: int) -> None:
+        loss, logs = self.loss(batch)
+        bs = batch["tokens"].shape[0]
+        self.log("val/loss", loss, prog_bar=True, batch_size=bs)
+        self.log_dict({f"val/{k}": v for k, v in logs.items()}, batch_size=bs)
+
+    def on_validation_epoch_end(self) -> None:
+        if self.trainer.sanity_checking or self.trainer.log_dir is None:
+            return
+        metrics = {k: float(v) for k, v in self.trainer.callback_metrics.items() if k.startswith("val/")}
+        metrics["step"] = int(self.global_step)
+        path = Path(self.trainer.log_dir) / "metrics.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(metrics, indent=1, sort_keys=True))
+
+    def configure_optimizers(self):
+        o = self.optim_cfg
+        params = list(self.parameters())
+        groups = [{"params": [p for p in params if p.dim() >= 2], "weight_decay": o.weight_decay},
+                  {"params": [p for p in params if p.dim() < 2], "weight_decay": 0.0}]
+        opt = torch.optim.AdamW(groups, lr=o.lr, betas=tuple(o.betas))
+        end = o.decay_steps or max(self.trainer.max_steps, 0)
+
+        def factor(step: int) -> float:
+            if step < o.warmup_steps:
+                return (step + 1) / o.warmup_steps
+            if end <= o.warmup_steps:
+                return 1.0
+            return 1.0 - (1.0 - o.min_lr_ratio) * min(1.0, (step - o.warmup_steps) / (end - o.warmup_steps))
+
+        sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}

@@ -1,0 +1,148 @@
+"""Closed-loop robot agents of the evaluation (paper Sec. 4.3 and supplement A, "Robotics action
+execution"): VideoWorld, the video-only transformer, the action-supervised oracle and the
+scripted expert, all behind one batched interface.
+
+Each agent controls a batch of environments stepped in lockstep: ``reset(obs, instructions,
+envs)`` at the start of the episodes, then ``act(obs) -> actions [B, 7]`` every step (``obs``: the
+static-camera frames uint8 [B, S, S, 3] of the environments still running, ``active`` their
+indices). VideoWorld: the new observation x_t joins a history of at most K steps (frame tokens
+of the frozen tokenizer, codes the AR generated at earlier steps); the AR generates this step's
+H codes and the next frame x̂_{t+1} (decoded by the tokenizer); the IDM maps (x̂_{t+1}, codes,
+x_t) to the action, which the env executes (supplement A). The video-only transformer has no
+codes: its IDM gets the LDM's codes of its own predicted transition (x_t, x̂_{t+1} held for the
+H frames), the frozen LDM used as a fixed perception of change. The oracle reads the action off
+its head directly; the expert plans from the simulator state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from einops import rearrange, repeat
+
+
+def to_chw(frames: np.ndarray) -> torch.Tensor:
+    """uint8 [B, S, S, 3] -> uint8 [B, 3, S, S]."""
+    return rearrange(torch.from_numpy(np.ascontiguousarray(frames)), "b y x c -> b c y x")
+
+
+class ExpertAgent:
+    """The scripted expert of the data recipe (``videoworld.envs.expert.ScriptedExpert``): the
+    "upper bound" row of the table; it plans from the simulator state, not from pixels."""
+
+    name = "expert"
+
+    def reset(self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]) -> None:
+        from videoworld.envs.expert import ScriptedExpert
+
+        self.experts = [ScriptedExpert(env, seed) for env, seed in zip(envs, seeds)]
+        for e in self.experts:
+            e.reset()
+
+    def act(self, obs: np.ndarray, active: Sequence[int]) -> np.ndarray:
+        return np.stack([self.experts[i].act() for i in active])
+
+
+class HistoryAgent:
+    """Shared part of the learned agents: frame tokens of the last ``steps`` observations."""
+
+    def __init__(self, tokenizer, steps: int) -> None:
+        self.tokenizer, self.steps = tokenizer, steps
+
+    def reset(self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]) -> None:
+        self.instructions = list(instructions)
+        self.tokens: torch.Tensor | None = None  # [B, k, h, w] of all envs
+        self.codes: torch.Tensor | None = None  # [B, k-1, H] generated codes of earlier steps
+
+    def observe(self, obs: np.ndarray, active: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Encode the active envs' frames, append them to the history (finished envs repeat their
+        last frame) -> (history tokens of the active envs [b, k, h, w], frames [b, 3, S, S])."""
+        frames = to_chw(obs)
+        ids = self.tokenizer.encode(frames).cpu()
+        if self.tokens is None:
+            full = ids.new_zeros((len(self.instructions), *ids.shape[1:]))
+        else:
+            full = self.tokens[:, -1].clone()
+        full[list(active)] = ids
+        self.tokens = full[:, None] if self.tokens is None else torch.cat([self.tokens, full[:, None]], 1)
+        self.tokens = self.tokens[:, -self.steps :]
+        return self.tokens[list(active)], frames
+
+    def instr(self, active: Sequence[int]) -> list[str]:
+        return [self.instructions[i] for i in active]
+
+
+class VideoWorldAgent(HistoryAgent):
+    """AR (codes + next frame) -> IDM -> action; with ``ldm`` and an AR trained with ``ldm: none``
+    it is the video-only transformer (codes for the IDM from the LDM, see the module docstring).
+
+    Args:
+        ar: the robot :class:`~videoworld.ar.module.ARModule`.
+        idm: the robot IDM (``predict_action``).
+        ldm: the frozen LDM, needed only for an AR without codes.
+        temperature, top_k: sampling of the AR (0: greedy).
+        tokenizer: the frozen tokenizer (default: the AR's own ``tokenizer_ckpt``).
+    """
+
+    def __init__(self, ar, idm, ldm=None, name: str = "videoworld", temperature: float = 0.0, top_k: int = 0,
+                 seed: int = 0, tokenizer=None) -> None:
+        tokenizer = tokenizer if tokenizer is not None else ar.tokenizer
+        if tokenizer is None:
+            raise ValueError(f"agent {name!r}: no tokenizer to encode/decode frames: set the eval's tokenizer_ckpt")
+        super().__init__(tokenizer, ar.cfg.steps)
+        self.ar, self.idm, self.ldm, self.name = ar.eval(), idm.eval(), ldm, name
+        self.with_codes = ar.layout.with_codes
+        if not self.with_codes and ldm is None:
+            raise ValueError(f"agent {name!r}: the AR has no codes, so the IDM needs the LDM: set ldm_ckpt")
+        self.temperature, self.top_k = temperature, top_k
+        self.generator = torch.Generator().manual_seed(seed)
+        self.last_pred: torch.Tensor | None = None  # generated next frames [b, 3, S, S] (videos)
+
+    def reset(self, obs, instructions, envs, seeds) -> None:
+        super().reset(obs, instructions, envs, seeds)
+        self.H = self.ar.cfg.H if self.with_codes else self.ldm.H
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, active: Sequence[int]) -> np.ndarray:
+        hist, frames = self.observe(obs, active)
+        k = hist.shape[1]
+        past = None
+        if self.with_codes and k > 1:
+            past = self.codes[list(active)][:, -(k - 1) :]
+        out = self.ar.generate_step(hist, past, self.instr(active), self.temperature, self.top_k,
+                                    self.generator if self.temperature > 0 else None)
+        h, w = self.ar.cfg.grid
+        nxt = self.tokenizer.decode(rearrange(out["next_tokens"], "b (h w) -> b h w", h=h, w=w)).float().clamp(0, 1)
+        self.last_pred = nxt.cpu()
+        if self.with_codes:
+            codes = out["codes"].cpu()
+        else:
+            pred_u8 = (nxt * 255).round().byte().cpu()
+            clip = torch.cat([frames[:, None], repeat(pred_u8, "b c y x -> b t c y x", t=self.H)], 1)
+            codes = self.ldm.codes(clip).cpu()
+        self._push_codes(codes, active)
+        action = self.idm.predict_action(nxt.to(self.idm.device), codes.to(self.idm.device), frames.to(self.idm.device))
+        return action.cpu().numpy()
+
+    def _push_codes(self, codes: torch.Tensor, active: Sequence[int]) -> None:
+        b = len(self.instructions)
+        full = codes.new_zeros((b, codes.shape[1])) if self.codes is None else self.codes[:, -1].clone()
+        full[list(active)] = codes
+        self.codes = full[:, None] if self.codes is None else torch.cat([self.codes, full[:, None]], 1)
+        self.codes = self.codes[:, -self.steps :]
+
+
+class OracleAgent(HistoryAgent):
+    """The action-supervised transformer (:class:`~videoworld.ar.oracle.OracleModule`): history
+    of frame tokens + instruction -> action, no generated frames, no IDM."""
+
+    def __init__(self, oracle, tokenizer, name: str = "oracle") -> None:
+        super().__init__(tokenizer, oracle.cfg.steps)
+        self.oracle, self.name = oracle.eval(), name
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, active: Sequence[int]) -> np.ndarray:
+        hist, _ = self.observe(obs, active)
+        return self.oracle.predict_action(hist, self.instr(active)).cpu().numpy()

@@ -1,0 +1,219 @@
+"""The robot evaluation stage as a LightningModule (paper Sec. 4.3 and 5.3, Table 2).
+
+``videoworld test --config configs/robot/eval.yaml`` (``make eval DOMAIN=robot``, ``videoworld eval
+robot``) streams rollout jobs from :class:`~videoworld.evaluate.robot_data.RobotEvalData`; each
+batch of jobs is rolled out by every agent (scripted expert, action-supervised oracle, video-only
+transformer, VideoWorld; :mod:`videoworld.evaluate.robot_agent`) in parallel environments of the
+tabletop (``videoworld/Tabletop-v0``'s :class:`~videoworld.envs.tabletop.TabletopEnv`), at most
+``max_steps`` steps (CALVIN: 360), a rollout ending at the task's success. At the end: success per
+task, per group (Push, Open/Close, Turn on/off) and per instruction phrasing split, TensorBoard
+scalars, ``eval.json`` and rollout MP4s (``mp4v``) in the run folder, and the report
+(:mod:`videoworld.evaluate.robot_report`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+
+from videoworld.evaluate.agent import _require
+from videoworld.evaluate.robot_agent import ExpertAgent, OracleAgent, VideoWorldAgent
+
+AGENTS = ("expert", "oracle", "video-only", "videoworld")
+
+
+def summarise(rollouts: list[dict]) -> dict[str, Any]:
+    """Rollout records -> success rates per agent: ``tasks``, ``groups``, ``splits`` (instruction
+    phrasings) and ``groups_by_split``, each ``{name: {"success": rate, "n": count}}``."""
+
+    def rate(rs: list[dict]) -> dict:
+        return {"success": float(np.mean([r["success"] for r in rs])) if rs else float("nan"), "n": len(rs)}
+
+    out: dict[str, Any] = {}
+    by_agent: dict[str, list[dict]] = defaultdict(list)
+    for r in rollouts:
+        by_agent[r["agent"]].append(r)
+    for agent, rs in by_agent.items():
+        res: dict[str, Any] = {"all": rate(rs)}
+        for field, name in (("task", "tasks"), ("group", "groups"), ("instruction_split", "splits")):
+            keys = sorted({r[field] for r in rs})
+            res[name] = {k: rate([r for r in rs if r[field] == k]) for k in keys}
+        res["groups_by_split"] = {
+            s: {g: rate([r for r in rs if r["group"] == g and r["instruction_split"] == s])
+                for g in sorted({r["group"] for r in rs})}
+            for s in sorted({r["instruction_split"] for r in rs})}
+        out[agent] = res
+    return out
+
+
+class RobotEvalModule(L.LightningModule):
+    """Closed-loop evaluation of VideoWorld and its baselines on the 12 tabletop tasks.
+
+    Args:
+        agents: which agents to roll out (names in :data:`AGENTS`).
+        ar_ckpt: VideoWorld's AR (its tokenizer comes from its own hparams).
+        video_only_ckpt: the video-only transformer (``ldm: none``).
+        oracle_ckpt: the action-supervised oracle (:mod:`videoworld.ar.oracle`).
+        idm_ckpt: the robot IDM (VideoWorld and video-only).
+        ldm_ckpt: the LDM (codes of the video-only agent's predicted transitions).
+        tokenizer_ckpt: the frozen tokenizer (frames <-> tokens) of the learned agents (default: the AR's own).
+        max_steps: rollout limit (CALVIN: 360).
+        image_size: camera side when no learned agent fixes it (else the tokenizer's).
+        videos_per_group: rollouts per agent and task group saved as MP4.
+        temperature, top_k: AR sampling (0: greedy).
+        report: the markdown report (PNG chart beside it).
+    """
+
+    def __init__(self, agents: list[str] = list(AGENTS),  # noqa: B006
+                 ar_ckpt: Path | None = Path("runs/robot/ar/checkpoints/best.ckpt"),
+                 video_only_ckpt: Path | None = Path("runs/robot/ar_video_only/checkpoints/best.ckpt"),
+                 oracle_ckpt: Path | None = Path("runs/robot/ar_oracle/checkpoints/best.ckpt"),
+                 idm_ckpt: Path | None = Path("runs/robot/idm/checkpoints/best.ckpt"),
+                 ldm_ckpt: Path | None = Path("runs/robot/ldm/checkpoints/best.ckpt"),
+                 tokenizer_ckpt: Path | None = None, max_steps: int = 360, image_size: int = 64,
+                 videos_per_group: int = 1, temperature: float = 0.0, top_k: int = 0,
+                 report: Path = Path("runs/robot/report.md"), seed: int = 0) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        bad = [a for a in agents if a not in AGENTS]
+        if bad:
+            raise ValueError(f"unknown agents {bad}: choose from {AGENTS}")
+        self.agents: dict[str, Any] = {}
+        self.rollouts: list[dict] = []
+        self.envs: list = []
+        self._videos: dict[tuple[str, str], int] = defaultdict(int)
+
+    # ------------------------------------------------------------------ setup
+    def setup(self, stage: str) -> None:
+        from videoworld.ar.module import ARModule
+        from videoworld.ar.oracle import OracleModule
+        from videoworld.ar.tokenizer import load_frozen_tokenizer
+        from videoworld.idm.module import load_idm
+        from videoworld.ldm.module import LDMModule
+
+        hp, names = self.hparams, list(self.hparams.agents)
+        load_ar = lambda p, t: ARModule.load_from_checkpoint(_require(p, t, "AR"), map_location="cpu")  # noqa: E731
+        idm = load_idm(_require(hp.idm_ckpt, "make idm DOMAIN=robot", "IDM")) if {"videoworld", "video-only"} & set(names) else None
+        tokenizer = None
+        if hp.tokenizer_ckpt is not None and set(names) - {"expert"}:
+            tokenizer = load_frozen_tokenizer(_require(hp.tokenizer_ckpt, "make tokenizer DOMAIN=robot", "tokenizer"))
+        if "videoworld" in names:
+            ar = load_ar(hp.ar_ckpt, "make ar DOMAIN=robot")
+            self.agents["videoworld"] = VideoWorldAgent(ar, idm, None, "videoworld", hp.temperature, hp.top_k,
+                                                        hp.seed, tokenizer)
+            tokenizer = tokenizer or ar.tokenizer
+        if "video-only" in names:
+            ldm = LDMModule.load_from_checkpoint(_require(hp.ldm_ckpt, "make ldm DOMAIN=robot", "LDM"),
+                                                 map_location="cpu").eval()
+            vo = load_ar(hp.video_only_ckpt, "make ar_video_only DOMAIN=robot")
+            self.agents["video-only"] = VideoWorldAgent(vo, idm, ldm, "video-only", hp.temperature, hp.top_k,
+                                                        hp.seed, tokenizer)
+        if "oracle" in names:
+            if tokenizer is None:
+                raise ValueError("the oracle needs a tokenizer: set model.init_args.tokenizer_ckpt")
+            oracle = OracleModule.load_from_checkpoint(_require(hp.oracle_ckpt, "make ar_oracle DOMAIN=robot", "oracle"),
+                                                       map_location="cpu")
+            self.agents["oracle"] = OracleAgent(oracle, tokenizer)
+        if "expert" in names:
+            self.agents["expert"] = ExpertAgent()
+        self.image_size = int(tokenizer.hparams.image_size) if tokenizer is not None else hp.image_size
+
+    def _env(self, i: int):
+        from videoworld.envs.tabletop import TabletopEnv
+
+        while len(self.envs) <= i:
+            self.envs.append(TabletopEnv(image_size=self.image_size, max_episode_steps=self.hparams.max_steps))
+        return self.envs[i]
+
+    # ------------------------------------------------------------------ rollouts
+    def test_step(self, batch: list[dict], batch_idx: int) -> None:
+        for name in self.hparams.agents:
+            self.rollouts.extend(self.rollout(name, batch))
+
+    @torch.no_grad()
+    def rollout(self, name: str, jobs: list[dict]) -> list[dict]:
+        """Roll ``jobs`` out with agent ``name`` in parallel envs -> one record per job."""
+        agent, envs = self.agents[name], [self._env(i) for i in range(len(jobs))]
+        obs, instructions = [], []
+        for env, job in zip(envs, jobs):
+            env.instruction_split = job["instruction_split"]
+            o, info = env.reset(seed=job["seed"], options={"task": job["task"]})
+            obs.append(o["rgb_static"])
+            instructions.append(info["instruction"])
+        agent.reset(np.stack(obs), instructions, envs, [j["seed"] for j in jobs])
+        record = [self._wants_video(name, j) for j in jobs]
+        film = [[o] if r else None for o, r in zip(obs, record)]
+        preds = [[] if r else None for r in record]
+        active, success, steps = list(range(len(jobs))), [False] * len(jobs), [0] * len(jobs)
+        while active:
+            actions = agent.act(np.stack([obs[i] for i in active]), active)
+            pred = getattr(agent, "last_pred", None)
+            still = []
+            for row, (i, action) in enumerate(zip(active, actions)):
+                o, _, terminated, truncated, info = envs[i].step(np.asarray(action, np.float32))
+                obs[i], steps[i] = o["rgb_static"], steps[i] + 1
+                if film[i] is not None:
+                    film[i].append(obs[i])
+                    if pred is not None:
+                        preds[i].append((pred[row].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8))
+                if terminated or truncated or steps[i] >= self.hparams.max_steps:
+                    success[i] = bool(info["success"])
+                else:
+                    still.append(i)
+            active = still
+        out = []
+        for i, job in enumerate(jobs):
+            rec = {"agent": name, **job, "instruction": instructions[i], "success": success[i], "steps": steps[i]}
+            out.append(rec)
+            if film[i] is not None:
+                self._save_video(rec, film[i], preds[i])
+        return out
+
+    def _wants_video(self, name: str, job: dict) -> bool:
+        key = (name, job["group"])
+        if self._videos[key] >= self.hparams.videos_per_group:
+            return False
+        self._videos[key] += 1
+        return True
+
+    def _save_video(self, rec: dict, frames: list[np.ndarray], preds: list[np.ndarray]) -> None:
+        from data_recipes.robot_media import write_mp4
+
+        if preds:  # observation | generated next frame (the last observation has no prediction)
+            preds = [*preds, np.zeros_like(preds[-1])]
+            frames = [np.concatenate([f, p], axis=1) for f, p in zip(frames, preds)]
+        frames = [np.repeat(np.repeat(f, 2, 0), 2, 1) for f in frames]
+        path = self.run_dir / "videos" / f"{rec['agent']}_{rec['group']}_{rec['task']}_s{rec['seed']}.mp4"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_mp4(path, frames)
+
+    @property
+    def run_dir(self) -> Path:
+        return Path(self.trainer.log_dir or ".") if self._trainer is not None else Path(".")
+
+    # ------------------------------------------------------------------ results
+    def on_test_epoch_end(self) -> None:
+        results = {"summary": summarise(self.rollouts), "rollouts": self.rollouts,
+                   "max_steps": self.hparams.max_steps}
+        for agent, res in results["summary"].items():
+            self.log(f"test/{agent}/all", res["all"]["success"])
+            for kind in ("groups", "splits"):
+                for key, val in res[kind].items():
+                    self.log(f"test/{agent}/{key}", val["success"])
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        (self.run_dir / "eval.json").write_text(json.dumps(results, indent=1))
+        from videoworld.evaluate.robot_report import write_robot_report
+
+        write_robot_report(results["summary"], Path(self.hparams.report), videos=self.run_dir / "videos")
+        for env in self.envs:
+            env.close()
+        self.envs = []
+
+    def configure_optimizers(self):
+        return None
