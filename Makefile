@@ -33,7 +33,7 @@ RUNS := $(VW_RUNS)/$(DOMAIN)
 
 include stages/setup.mk
 include stages/data.mk
--include stages/tokenizer.mk stages/ldm.mk stages/ar.mk stages/idm.mk stages/eval.mk
+-include stages/tokenizer.mk stages/ldm.mk stages/ar.mk stages/idm.mk stages/eval.mk stages/ar_oracle.mk
 
 .PHONY: all help test lint format clean-runs
 all: $(ALL_TARGETS) ## the main job: every stage of DOMAIN on the tier's configs

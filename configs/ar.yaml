@@ -6,7 +6,7 @@ seed_everything: 0
 trainer:
   accelerator: cpu
   precision: bf16-mixed
-  max_steps: 2000
+  max_steps: 1500
   val_check_interval: 250
   check_val_every_n_epoch: null
   limit_val_batches: 20

@@ -205,3 +205,20 @@ def test_every_ar_config_parses_and_builds(config, capsys, monkeypatch, tmp_path
         assert abs(module.net.num_params() - expected) / expected < 0.1
     data = OmegaConf.to_container(cfg.data.init_args)
     assert data["ldm"] == args["ldm"]
+
+
+@pytest.mark.parametrize("tier", ["configs", "configs/smoke", "configs/paper"])
+def test_ar_layout_matches_upstream_configs(tier):
+    """The AR vocabularies, grid and H must be those the tier's tokenizer and LDM produce."""
+    folder = ROOT / tier
+    upstream = {s: folder / f"{s}.yaml" for s in ("tokenizer", "ldm")}
+    if not all(p.is_file() for p in upstream.values()):
+        pytest.skip(f"{tier} has no tokenizer.yaml / ldm.yaml yet")
+    tok = OmegaConf.load(upstream["tokenizer"]).model.init_args
+    ldm = OmegaConf.load(upstream["ldm"]).model.init_args
+    for name in ("ar.yaml", "ar_video_only.yaml", *(p.name for p in folder.glob("ar_*m.yaml"))):
+        layout = OmegaConf.load(folder / name).model.init_args.layout
+        assert layout.frame_vocab == int(np.prod(tok.levels)), (name, "tokenizer levels")
+        assert list(layout.grid) == [tok.grid, tok.grid], (name, "tokenizer grid")
+        assert layout.code_vocab == int(np.prod(ldm.levels)), (name, "LDM levels")
+        assert layout.H == ldm.H, (name, "LDM H")

@@ -63,14 +63,16 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
     monkeypatch.setenv("VW_RUNS", str(robot_root / "runs"))
     runs = robot_root / "runs" / "robot"
     quiet = ["--trainer.enable_progress_bar", "false"]
+    short = [*quiet, "--trainer.max_steps", "6", "--trainer.val_check_interval", "6"]  # stages train in seconds
     for stage, export in (("tokenizer", "tokens"), ("ldm", "codes")):
-        main(["fit", "--config", str(SMOKE / f"{stage}.yaml"), *quiet])
+        main(["fit", "--config", str(SMOKE / f"{stage}.yaml"), *short])
         for split in ("train", "val"):
             main(["predict", "--config", str(SMOKE / f"{stage}.yaml"), "--ckpt_path",
-                  str(runs / stage / "checkpoints" / "best.ckpt"), "--data.init_args.predict_split", split])
+                  str(runs / stage / "checkpoints" / "best.ckpt"), "--data.init_args.predict_split", split,
+                  "--data.init_args.batch_size", "64"])
         assert (robot_root / "data" / "robot" / export / "train" / "manifest.json").is_file()
     for stage in ("ar", "ar_video_only", "ar_oracle", "idm"):
-        main(["fit", "--config", str(SMOKE / f"{stage}.yaml"), *quiet])
+        main(["fit", "--config", str(SMOKE / f"{stage}.yaml"), *(short if stage == "idm" else quiet)])
         assert (runs / stage / "checkpoints" / "best.ckpt").is_file(), stage
     main(["test", "--config", str(SMOKE / "eval.yaml")])
     results = json.loads((runs / "eval" / "eval.json").read_text())

@@ -27,6 +27,7 @@ from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.vocab import IM_END, INSTR, RobotLayout, Vocab, WordVocab
 
 ACTION_DIM, GRIPPER = 7, 6
+DEFAULT_MODEL, DEFAULT_LAYOUT, DEFAULT_OPTIM = TransformerConfig(), LayoutConfig(domain="robot"), OptimConfig()
 
 
 class OracleModule(L.LightningModule):
@@ -40,8 +41,8 @@ class OracleModule(L.LightningModule):
         gripper_weight: weight of the gripper's binary cross-entropy against the MSE.
     """
 
-    def __init__(self, model: TransformerConfig = TransformerConfig(), layout: LayoutConfig = LayoutConfig(domain="robot"),
-                 optim: OptimConfig = OptimConfig(), gripper_weight: float = 0.1) -> None:
+    def __init__(self, model: TransformerConfig = DEFAULT_MODEL, layout: LayoutConfig = DEFAULT_LAYOUT,
+                 optim: OptimConfig = DEFAULT_OPTIM, gripper_weight: float = 0.1) -> None:
         super().__init__()
         model, layout = as_dataclass(TransformerConfig, model), as_dataclass(LayoutConfig, layout)
         optim = as_dataclass(OptimConfig, optim)

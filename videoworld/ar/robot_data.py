@@ -165,6 +165,8 @@ class ARRobotData(ShardDataModule):
                 for name in self.shard_names(split)]
 
     def dataset(self, split: str, train: bool) -> wds.DataPipeline:
+        if self.hparams.resampled:
+            raise ValueError("ARRobotData builds windows from whole shards: resampled: true is not supported")
         self._check_dense(split)
         names = self.shard_names(split)
         roots = {s: self.split_dir(s, split) for s in self.sources}

@@ -55,6 +55,11 @@ class RobotEvalData(L.LightningDataModule):
         bad = [s for s in instruction_splits if s not in SPLITS]
         if bad or not instruction_splits:
             raise ValueError(f"instruction_splits {instruction_splits}: use a non-empty subset of {SPLITS}")
+        from videoworld.envs.tasks import TASK_NAMES
+
+        unknown = [t for t in tasks or [] if t not in TASK_NAMES]
+        if unknown:
+            raise ValueError(f"unknown tasks {unknown}: choose from {', '.join(TASK_NAMES)}")
 
     def jobs(self) -> list[dict]:
         from videoworld.envs.tasks import TASK_NAMES, get_task

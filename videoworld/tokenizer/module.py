@@ -217,7 +217,7 @@ class TokenizerModule(L.LightningModule):
             rec = ((self.net.decode(ids) + 1) / 2).clamp(0, 1)
         self.log(f"{stage}/loss", self._recon(rec * 2 - 1, unit * 2 - 1), batch_size=len(unit))
         self.psnr.update(rec, unit)
-        self.ssim.update(rec, unit)
+        self.ssim.update(rec.double(), unit.double())  # float64: no cancellation above 1
         self._eval_counts += torch.bincount(ids.flatten(), minlength=self.codebook_size)
         self._boards.update(unit, rec)
         if batch_idx == 0:
