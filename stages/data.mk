@@ -10,8 +10,8 @@ FRAMES := $(DATA)/frames/train/manifest.json
 GO_DATA_ARGS_smoke := --max-games 60 --test-games 10 --games-per-shard 10
 GO_DATA_ARGS_default :=
 GO_DATA_ARGS_paper := --image-size 256
-ROBOT_DATA_ARGS_smoke := --episodes-per-task 2
-ROBOT_DATA_ARGS_default :=
+ROBOT_DATA_ARGS_smoke := --episodes-per-task 1 --image-size 32 --H 2 --clip-every 1
+ROBOT_DATA_ARGS_default := --clip-every 1
 ROBOT_DATA_ARGS_paper := --image-size 200
 
 .PHONY: data go-games

@@ -85,3 +85,14 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
     assert "VideoWorld" in report and "56.2" in report  # ours beside the paper's Table 2
     assert (runs / "robot_success.png").is_file()
     assert list((runs / "eval" / "videos").glob("videoworld_open_close_*.mp4"))
+
+
+def test_eval_seeds_avoid_recorded_episodes(robot_root):
+    from videoworld.evaluate.robot_data import RobotEvalData
+
+    data = robot_root / "data" / "robot"
+    with pytest.raises(ValueError, match="first_seed"):  # the recipe reset train episode 0 with seed 0
+        RobotEvalData(data_dir=data, tasks=["push_red_block_left"], rollouts_per_task=2, first_seed=0).jobs()
+    jobs = RobotEvalData(data_dir=data, rollouts_per_group=4).jobs()
+    per_group = {g: sum(j["group"] == g for j in jobs) for g in ("push", "open_close", "turn_on_off")}
+    assert per_group == {"push": 6, "open_close": 4, "turn_on_off": 4}  # ceil(4 / tasks) per task

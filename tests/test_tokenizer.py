@@ -192,3 +192,22 @@ def test_go_symmetry_augmentation_keeps_boards_readable(tmp_path):
     images = {symmetry_grid(t, k).tobytes() for t in truth for k in range(8)}
     assert all(b.astype(truth.dtype).tobytes() in images for b in read)  # a symmetry of a board
     assert {b.astype(truth.dtype).tobytes() for b in read} != {t.tobytes() for t in truth}
+
+
+def test_adversarial_term_gives_each_network_only_its_own_gradients():
+    """One optimiser, one backward: the discriminator's gradients are those of its hinge loss
+    alone (the generator's GAN term must not train it)."""
+    torch.manual_seed(0)
+    module = TokenizerModule(**TINY, board_reader=None, adv_weight=0.5, disc_channels=8)
+    batch = {"frames": torch.randint(0, 256, (4, 3, 32, 32), dtype=torch.uint8)}
+    loss = module.training_step(batch, 0)
+    loss.backward()
+    disc_grads = [p.grad.clone() for p in module.disc.parameters()]
+    assert all(p.grad is not None for p in module.net.decoder.parameters())
+    module.zero_grad()
+    x = batch["frames"].float() / 255 * 2 - 1
+    rec = module.net(x)[0].detach()
+    hinge = 0.5 * (torch.relu(1 - module.disc(x)).mean() + torch.relu(1 + module.disc(rec)).mean())
+    hinge.backward()
+    for got, want in zip(disc_grads, [p.grad for p in module.disc.parameters()]):
+        torch.testing.assert_close(got, want)

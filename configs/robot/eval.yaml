@@ -1,8 +1,8 @@
 # Robot evaluation stage, CPU default (paper Sec. 4.3 / 5.3, Table 2): closed-loop rollouts of the
 # scripted expert, the action-supervised oracle, the video-only transformer and VideoWorld on the 12
-# tabletop tasks, at most 360 steps each, from seeds no training/val episode used. 10 rollouts per
-# task (60 Push, 20 Open/Close, 40 Turn on/off per agent: +-6 to +-11 points at 95%; the paper tier
-# uses 1000). `make eval DOMAIN=robot` / `videoworld eval robot`.
+# tabletop tasks, at most 360 steps each, from seeds no training/val episode used. 100 rollouts per
+# task group and agent (17 per Push task, 50 per drawer task, 25 per light task): a standard error of
+# at most 5 points per group (the paper: 1000). `make eval DOMAIN=robot` / `videoworld eval robot`.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -25,7 +25,7 @@ model:
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/robot/ldm/checkpoints/best.ckpt"
     tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/robot/tokenizer/checkpoints/best.ckpt"
     max_steps: 360
-    videos_per_group: 1
+    videos_per_group: 2
     temperature: 0.0
     report: "${oc.env:VW_RUNS,runs}/robot/report.md"
 data:
@@ -33,6 +33,7 @@ data:
   init_args:
     data_dir: "${oc.env:VW_DATA,data}/robot"
     rollouts_per_task: 10
+    rollouts_per_group: 100
     rollouts_per_batch: 10
     instruction_splits: [train, heldout]
     first_seed: 100000000

@@ -40,6 +40,9 @@ class RobotEvalData(L.LightningDataModule):
         data_dir: the robot data root (read only for the training seeds to avoid).
         tasks: task names (default: all 12 of :data:`videoworld.envs.tasks.TASK_NAMES`).
         rollouts_per_task: N seeded rollouts per task.
+        rollouts_per_group: if set, overrides ``rollouts_per_task``: this many rollouts per task group,
+            spread evenly over its tasks (rounded up), so every group's rate has the same precision
+            (100: standard error <= 5 points).
         rollouts_per_batch: rollouts stepped in parallel (one environment each).
         instruction_splits: phrasings to draw from, alternating over the rollouts of a task.
         first_seed: the first evaluation seed.
@@ -47,7 +50,7 @@ class RobotEvalData(L.LightningDataModule):
     """
 
     def __init__(self, data_dir: Path = Path("data/robot"), tasks: list[str] | None = None,
-                 rollouts_per_task: int = 10, rollouts_per_batch: int = 4,
+                 rollouts_per_task: int = 10, rollouts_per_group: int | None = None, rollouts_per_batch: int = 4,
                  instruction_splits: list[str] = ["train", "heldout"],  # noqa: B006
                  first_seed: int = 100_000_000, check_seeds: bool = True) -> None:
         super().__init__()
@@ -62,14 +65,16 @@ class RobotEvalData(L.LightningDataModule):
             raise ValueError(f"unknown tasks {unknown}: choose from {', '.join(TASK_NAMES)}")
 
     def jobs(self) -> list[dict]:
-        from videoworld.envs.tasks import TASK_NAMES, get_task
+        from videoworld.envs.tasks import TASK_NAMES, get_task, tasks_in_group
 
         hp = self.hparams
         tasks = list(hp.tasks or TASK_NAMES)
         out = []
         for task in tasks:
-            ti = TASK_NAMES.index(task)
-            for i in range(hp.rollouts_per_task):
+            ti, n = TASK_NAMES.index(task), hp.rollouts_per_task
+            if hp.rollouts_per_group:
+                n = -(-hp.rollouts_per_group // len(tasks_in_group(get_task(task).group)))
+            for i in range(n):
                 out.append({"task": task, "group": get_task(task).group, "seed": hp.first_seed + 100_000 * ti + i,
                             "instruction_split": hp.instruction_splits[i % len(hp.instruction_splits)],
                             "index": i})

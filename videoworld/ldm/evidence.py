@@ -215,7 +215,8 @@ def plot_projection(
             ax.scatter(
                 pts[mask, 0], pts[mask, 1], s=5, alpha=0.6, color=cmap(k % cmap.N), label=name
             )
-        ax.set_title(f"step h={h + 1}")
+        distinct = len(np.unique(xy[h].round(6), axis=0))
+        ax.set_title(f"step h={h + 1} ({distinct} distinct)")
         ax.set_xticks([])
         ax.set_yticks([])
     for k in range(H, rows * cols):

@@ -156,8 +156,8 @@ class QueryFormer(nn.Module):
         q = repeat(q, "h (g d) -> b g h d", b=b, g=self.heads)
         mask = repeat(self.allowed[:h, :t], "h t -> h (t n)", n=gh * gw)
         out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
-        q_h = self.queries[None, :h] + self.to_out(rearrange(out, "b g h d -> b h (g d)"))
-        return q_h + self.mlp(q_h)
+        q_h = self.to_out(rearrange(out, "b g h d -> b h (g d)"))  # Alg. 1 line 13
+        return self.mlp(q_h)  # line 14
 
 
 class Decoder(nn.Module):

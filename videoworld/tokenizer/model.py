@@ -31,7 +31,7 @@ class TokenizerConfig:
     """Frame side S in pixels (frames are square)."""
     grid: int = 8
     """Token grid side: each frame becomes grid x grid tokens; S / grid must be a power of two."""
-    levels: list[int] = field(default_factory=lambda: [8, 5, 5, 5])
+    levels: list[int] = field(default_factory=lambda: [8, 6, 5])
     """FSQ levels per latent channel; the codebook has prod(levels) ids."""
     channels: int = 32
     """Width of the first (full-resolution) stage."""

@@ -62,7 +62,7 @@ class TokenizerModule(L.LightningModule):
         self,
         image_size: int = 64,
         grid: int = 8,
-        levels: list[int] = [8, 5, 5, 5],  # noqa: B006  (jsonargparse needs a literal default)
+        levels: list[int] = [8, 6, 5],  # noqa: B006  (jsonargparse needs a literal default)
         channels: int = 32,
         channel_mult: list[int] = [1, 2, 2],  # noqa: B006
         num_res_blocks: int = 1,
@@ -284,7 +284,10 @@ class TokenizerModule(L.LightningModule):
         if frames.ndim != 5:
             raise ValueError(f"predict needs clips [B, 1+H, 3, S, S], got {tuple(frames.shape)}")
         self._clip_len = int(frames.shape[1])
-        ids = self.encode(rearrange(frames, "b t c h w -> (b t) c h w"))
+        flat = rearrange(frames, "b t c h w -> (b t) c h w")
+        # clips of one game overlap: encode each distinct frame once (same ids, ~3x less work)
+        unique, inverse = torch.unique(flat.flatten(1), dim=0, return_inverse=True)
+        ids = self.encode(unique.view(-1, *flat.shape[1:]))[inverse]
         ids = rearrange(ids, "(b t) h w -> b t h w", b=frames.shape[0])
         return {"tokens.npy": ids.cpu().numpy().astype(np.uint16)}
 
