@@ -151,20 +151,21 @@ def test_paper_levels_export_fits_uint16():
 
 
 def test_smoke_config_overfits_one_batch(frames_root):
-    """The smoke model on one batch of 4 toy clips: the MSE must fall by >= 5x in 150 steps."""
+    """The smoke model on one batch of 4 toy clips: the MSE must fall by >= 10x in 40 steps
+    (measured: ~30x)."""
     torch.manual_seed(0)
     module = LDMModule(**smoke_model_args())
     dm = LDMData(data_dir=frames_root / "go", batch_size=4)
     frames = torch.stack([s["frames"] for s in islice(dm.dataset("train", train=False), 4)])
     opt = torch.optim.AdamW(module.parameters(), lr=3e-3)
     losses = []
-    for _ in range(150):
+    for _ in range(40):
         loss = module.loss(frames)[0]
         opt.zero_grad()
         loss.backward()
         opt.step()
         losses.append(float(loss))
-    assert losses[-1] < losses[0] / 5, f"MSE fell only from {losses[0]:.4f} to {losses[-1]:.4f}"
+    assert losses[-1] < losses[0] / 10, f"MSE fell only from {losses[0]:.4f} to {losses[-1]:.4f}"
 
 
 def test_data_module_is_label_free_and_yields_only_frames(frames_root):
