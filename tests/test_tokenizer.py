@@ -115,7 +115,7 @@ def test_flatten_clips_keeps_keys_in_frame_order():
 
 def test_smoke_config_overfits_one_batch(frames_root):
     """The smoke model on one batch of toy clips: the L1 loss must fall by >= 10x in 250 steps
-    at the smoke config's learning rate (measured: 14x and 17x with seeds 0 and 1)."""
+    at the smoke config's learning rate (measured: 20x, 18x, 17x with seeds 0, 1, 2)."""
     torch.manual_seed(0)
     args = smoke_model_args()
     module = TokenizerModule(**args)

@@ -71,7 +71,7 @@ def test_smoke_fit_export_mirror_and_decode(vw_env, frames_root):
     )
     src, dst = read_manifest(frames_dir), read_manifest(tokens_dir)
     assert dst["shard_counts"] == src["shard_counts"] and dst["complete"]
-    assert dst["dtypes"] == {"tokens.npy": "uint16"} and dst["codebook_size"] == 1000
+    assert dst["dtypes"] == {"tokens.npy": "uint16"} and dst["codebook_size"] == 240
 
     module = TokenizerModule.load_from_checkpoint(ckpt, map_location="cpu").eval()
     shards = [p.name for p in list_shards(frames_dir)]

@@ -33,7 +33,7 @@ model:
   init_args:
     image_size: 64
     grid: 8
-    levels: [8, 5, 5, 5]
+    levels: [8, 6, 5]
     channels: 16
     channel_mult: [1, 2, 2]
     num_res_blocks: 1
