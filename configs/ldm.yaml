@@ -43,8 +43,10 @@ model:
     heads: 4
     decoder_pe: true
     temporal_cumsum: true
+    change_values: true
+    code_gain: 3.0
     l1_weight: 0.0
-    lr: 2.0e-3
+    lr: 5.0e-3
     weight_decay: 0.01
     betas: [0.9, 0.99]
     warmup_steps: 100

@@ -220,5 +220,6 @@ def test_module_errors_name_the_fix():
                 "codes": torch.zeros(1, 5, dtype=torch.long),
             }
         )
+    lazy = ARModule(model=TINY, tokenizer_ckpt="/nonexistent/best.ckpt")  # builds without it
     with pytest.raises(FileNotFoundError, match="make tokenizer"):
-        ARModule(model=TINY, tokenizer_ckpt="/nonexistent/best.ckpt")
+        lazy.setup("fit")

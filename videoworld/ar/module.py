@@ -58,7 +58,7 @@ class ARModule(L.LightningModule):
         ldm: ``codes`` or ``none`` (the video-only transformer baseline; needs ``predict: video``).
         constrained_loss: softmax over the target kind's range only (see the module docstring).
         tokenizer_ckpt: frozen tokenizer checkpoint, used to decode generated frames (image strips,
-            ``next_frame``); ``null`` to go without.
+            ``next_frame``); loaded in ``setup`` or on first use; ``null`` to go without.
         image_every_n_steps: training steps between image strips.
         num_images: samples per image strip.
         gen_val_batches: validation batches on which moves are generated (greedy) and scored.
@@ -110,12 +110,19 @@ class ARModule(L.LightningModule):
         scored = (FRAME, CODE) if constrained_loss else (SPECIAL, FRAME, CODE)
         self.target_pos = {k: torch.nonzero(keep & (kinds == k)).flatten() for k in scored}
         self.target_pos = {k: v for k, v in self.target_pos.items() if len(v)}
-        self._frozen = {
-            "tokenizer": load_frozen_tokenizer(tokenizer_ckpt, layout) if tokenizer_ckpt else None
-        }
+        self.hparams["tokenizer_ckpt"] = None if tokenizer_ckpt is None else str(tokenizer_ckpt)
+        self._frozen: dict = {"tokenizer": None}  # not a submodule: kept out of the AR checkpoint
+
+    def setup(self, stage: str) -> None:
+        """Load the frozen tokenizer when a run starts (a missing checkpoint fails here, early)."""
+        self.tokenizer  # noqa: B018
 
     @property
     def tokenizer(self):
+        """The frozen tokenizer (loaded on first use from ``tokenizer_ckpt``), or None."""
+        path = self.hparams.tokenizer_ckpt
+        if self._frozen["tokenizer"] is None and path:
+            self._frozen["tokenizer"] = load_frozen_tokenizer(path, self.cfg)
         tok = self._frozen["tokenizer"]
         return tok.to(self.device) if tok is not None else None
 

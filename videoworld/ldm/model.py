@@ -122,9 +122,18 @@ class QueryFormer(nn.Module):
     a learned image position embedding (row x column, plus the frame index), then an MLP
     (Alg. 1 ``ldm_qformer``). features [B, C, 1+H, h', w'] -> z [B, H, C]."""
 
-    def __init__(self, H: int, dim: int, grid: int, heads: int, mlp_ratio: int = 2) -> None:
+    def __init__(
+        self,
+        H: int,
+        dim: int,
+        grid: int,
+        heads: int,
+        mlp_ratio: int = 2,
+        change_values: bool = False,
+        code_gain: float = 0.0,
+    ) -> None:
         super().__init__()
-        self.H, self.heads = H, heads
+        self.H, self.heads, self.change_values = H, heads, change_values
         self.queries = nn.Parameter(torch.randn(H, dim) * 0.02)
         self.image_pe = nn.Parameter(torch.randn(grid * grid, dim) * 0.02)
         self.frame_pe = nn.Parameter(torch.randn(1 + H, dim) * 0.02)
@@ -137,6 +146,10 @@ class QueryFormer(nn.Module):
             nn.GELU(),
             nn.Linear(mlp_ratio * dim, dim),
         )
+        # LayerNorm then a learnable gain before FSQ: at init the MLP output differs between clips
+        # by ~1e-2 while an FSQ bin is ~0.25-0.5 wide, so every clip would round to one code
+        self.code_norm = nn.LayerNorm(dim) if code_gain else None
+        self.code_gain = nn.Parameter(torch.tensor(float(code_gain))) if code_gain else None
         # step h (1-based) may see frames 0..h: allowed[h-1, t] = t <= h
         allowed = torch.arange(1 + H)[None, :] <= torch.arange(1, H + 1)[:, None]
         self.register_buffer("allowed", allowed, persistent=False)
@@ -149,15 +162,23 @@ class QueryFormer(nn.Module):
             )
         h = t - 1
         tokens = self.norm_kv(rearrange(f, "b c t y x -> b t (y x) c"))
+        values = tokens
+        if self.change_values:  # frames 1.. carry their difference to frame 0 (still causal)
+            change = tokens[:, 1:] - tokens[:, :1]
+            values = torch.cat([tokens[:, :1], change], dim=1)
+            tokens = torch.cat([tokens[:, :1], tokens[:, 1:] + change], dim=1)
         key = tokens + self.image_pe[None, None] + self.frame_pe[None, :t, None]
         k = rearrange(self.to_k(key), "b t n (g d) -> b g (t n) d", g=self.heads)
-        v = rearrange(self.to_v(tokens), "b t n (g d) -> b g (t n) d", g=self.heads)
+        v = rearrange(self.to_v(values), "b t n (g d) -> b g (t n) d", g=self.heads)
         q = self.to_q(self.norm_q(self.queries[:h]))
         q = repeat(q, "h (g d) -> b g h d", b=b, g=self.heads)
         mask = repeat(self.allowed[:h, :t], "h t -> h (t n)", n=gh * gw)
         out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
         q_h = self.to_out(rearrange(out, "b g h d -> b h (g d)"))  # Alg. 1 line 13
-        return self.mlp(q_h)  # line 14
+        z = self.mlp(q_h)  # line 14
+        if self.code_norm is not None:
+            z = self.code_norm(z) * self.code_gain
+        return z
 
 
 class Decoder(nn.Module):
@@ -235,6 +256,10 @@ class LatentDynamicsModel(nn.Module):
             first frame's features alone).
         temporal_cumsum: frame t is the running sum over time of the decoder's last layer (not
             in Alg. 1; see :class:`Decoder`).
+        change_values: the query former's keys and values of frames 1..h carry their feature
+            difference to frame 0 (see :class:`QueryFormer`; causal: frame 0 <= h).
+        code_gain: if > 0, LayerNorm on z then a learnable scalar gain initialised to this value,
+            before FSQ (0 = none, z straight into FSQ as in Alg. 1).
     """
 
     def __init__(
@@ -250,6 +275,8 @@ class LatentDynamicsModel(nn.Module):
         heads: int = 4,
         decoder_pe: bool = False,
         temporal_cumsum: bool = False,
+        change_values: bool = False,
+        code_gain: float = 0.0,
     ) -> None:
         super().__init__()
         channels, levels = list(channels), list(levels)
@@ -264,7 +291,9 @@ class LatentDynamicsModel(nn.Module):
             raise ValueError(f"code width channels[-1] = {dim} is not divisible by heads = {heads}")
         self.H, self.image_size, self.grid = H, image_size, image_size // scale
         self.encoder = Encoder(channels, patch, kt, res_blocks)
-        self.qformer = QueryFormer(H, dim, self.grid, heads)
+        self.qformer = QueryFormer(
+            H, dim, self.grid, heads, change_values=change_values, code_gain=code_gain
+        )
         self.fsq = FSQ(levels=levels, dim=dim)
         self.decoder = Decoder(
             channels,

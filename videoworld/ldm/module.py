@@ -50,8 +50,8 @@ class LDMModule(L.LightningModule):
     Args:
         H: codes per clip (Go default 5, the paper's best; robot 9); must equal the shards' H.
         image_size: frame side in pixels; must equal the shards' image size.
-        patch, channels, levels, kt, res_blocks, mid_dilations, heads, decoder_pe, temporal_cumsum: the
-            network,
+        patch, channels, levels, kt, res_blocks, mid_dilations, heads, decoder_pe, temporal_cumsum, change_values,
+            code_gain: the network,
             see :class:`~videoworld.ldm.model.LatentDynamicsModel`.
         l1_weight: weight of an extra L1 term (the release adds L1 + LPIPS + GAN; 0 = the
             paper's MSE only; LPIPS and GAN are not implemented: no downloadable weights here).
@@ -77,6 +77,8 @@ class LDMModule(L.LightningModule):
         heads: int = 4,
         decoder_pe: bool = True,
         temporal_cumsum: bool = True,
+        change_values: bool = False,
+        code_gain: float = 0.0,
         l1_weight: float = 0.0,
         lr: float = 2e-3,
         weight_decay: float = 0.01,
@@ -101,6 +103,8 @@ class LDMModule(L.LightningModule):
             heads=heads,
             decoder_pe=decoder_pe,
             temporal_cumsum=temporal_cumsum,
+            change_values=change_values,
+            code_gain=code_gain,
         )
         self._evidence: Evidence | None = None
 
