@@ -1,14 +1,15 @@
 # Video-only transformer baseline (paper Table 1, 'Transformer, video'): the AR stage with
 # ldm: none, so sequences hold frame tokens only. Same trainer and sizes as configs/ar.yaml.
-# Vocabulary sizes, H and grid match configs/tokenizer.yaml (1000 ids, 4x4 tokens at 64 px) and
-# configs/ldm.yaml (1000 codes, H=5). Deviations from Table A.1 for the short CPU run: lr 1e-3 with 100
-# warm-up steps (the paper: 3e-5 / 3e4 over 1e6 steps), batch 32.
+# Vocabulary sizes, H and grid match configs/tokenizer.yaml (240 ids, 8x8 tokens at 64 px) and
+# configs/ldm.yaml (1000 codes, H=5): sequences of 139 ids (tests check the match).
+# Deviations from Table A.1 for the short CPU run: lr 1e-3, 100 warm-up steps, 1000 steps,
+# batch 32 (the paper: 3e-5, 3e4 warm-up, 1e6 steps, batch 256).
 seed_everything: 0
 trainer:
   accelerator: cpu
   precision: bf16-mixed
-  max_steps: 1500
-  val_check_interval: 250
+  max_steps: 1000
+  val_check_interval: 200
   check_val_every_n_epoch: null
   limit_val_batches: 20
   log_every_n_steps: 20
@@ -28,8 +29,8 @@ trainer:
 model:
   class_path: videoworld.ar.module.ARModule
   init_args:
-    model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 64}
-    layout: {domain: go, frame_vocab: 1000, code_vocab: 1000, H: 5, grid: [4, 4]}
+    model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 160}
+    layout: {domain: go, frame_vocab: 240, code_vocab: 1000, H: 5, grid: [8, 8]}
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
     predict: video
     ldm: none

@@ -36,10 +36,17 @@ def tiny_model(H: int = 3, image_size: int = 32, **kw) -> LatentDynamicsModel:
     return LatentDynamicsModel(**{**args, **kw}).eval()
 
 
-@pytest.mark.parametrize("decoder_pe", [False, True])
-def test_query_h_never_sees_frames_after_h(decoder_pe):
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"decoder_pe": False},
+        {"decoder_pe": True},
+        {"decoder_pe": True, "change_values": True, "code_gain": 3.0},
+    ],
+)
+def test_query_h_never_sees_frames_after_h(kw):
     """z^h (before and after FSQ) is bit-identical when frames h+1..H change; z^{h+1} is not."""
-    model = tiny_model(decoder_pe=decoder_pe)
+    model = tiny_model(**kw)
     torch.manual_seed(1)
     video = torch.rand(2, 1 + model.H, 3, 32, 32) * 2 - 1
     with torch.no_grad():

@@ -1,6 +1,6 @@
 # AR transformer, smoke tier: configs/ar.yaml shrunk to seconds (tests, `make all TIER=smoke`).
-# Vocabularies match configs/smoke/tokenizer.yaml (levels [8,5,5,5], 32 px, grid 8) and the
-# smoke LDM (H=2 as tests/conftest.py, levels [8,5,5,5]).
+# Vocabularies match configs/smoke/tokenizer.yaml (levels [8,6,5], grid 8) and the smoke LDM
+# (H=2 as tests/conftest.py, levels [8,5,5,5]).
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -29,7 +29,7 @@ model:
   class_path: videoworld.ar.module.ARModule
   init_args:
     model: {d_model: 32, n_layers: 2, n_heads: 2, tie_embeddings: true, max_seq_len: 160}
-    layout: {domain: go, frame_vocab: 1000, code_vocab: 1000, H: 2, grid: [8, 8]}
+    layout: {domain: go, frame_vocab: 240, code_vocab: 1000, H: 2, grid: [8, 8]}
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 2, min_lr_ratio: 0.1}
     predict: codes+video
     ldm: codes

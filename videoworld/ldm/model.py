@@ -120,7 +120,12 @@ class Encoder(nn.Module):
 class QueryFormer(nn.Module):
     """H learnable queries; query h cross-attends to the features of frames 0..h only, keys carrying
     a learned image position embedding (row x column, plus the frame index), then an MLP
-    (Alg. 1 ``ldm_qformer``). features [B, C, 1+H, h', w'] -> z [B, H, C]."""
+    (Alg. 1 ``ldm_qformer``). features [B, C, 1+H, h', w'] -> z [B, H, C].
+
+    ``change_values`` (not in Alg. 1): the values of frames 1..h are their feature difference to
+    frame 0 and their keys get that difference added, so averaging over many positions does not
+    wash out a one-stone change under the common board (still causal: frame 0 <= h).
+    ``code_gain`` > 0: LayerNorm on z, times a learnable gain initialised to it, before FSQ."""
 
     def __init__(
         self,
@@ -131,6 +136,7 @@ class QueryFormer(nn.Module):
         mlp_ratio: int = 2,
         change_values: bool = False,
         code_gain: float = 0.0,
+        code_batchnorm: bool = False,
     ) -> None:
         super().__init__()
         self.H, self.heads, self.change_values = H, heads, change_values
@@ -150,6 +156,9 @@ class QueryFormer(nn.Module):
         # by ~1e-2 while an FSQ bin is ~0.25-0.5 wide, so every clip would round to one code
         self.code_norm = nn.LayerNorm(dim) if code_gain else None
         self.code_gain = nn.Parameter(torch.tensor(float(code_gain))) if code_gain else None
+        # or BatchNorm with statistics of each step h on its own (over the batch, never over
+        # steps): spreads the clips' z over the FSQ bins from the first step
+        self.code_bn = nn.BatchNorm1d(H * dim) if code_batchnorm else None
         # step h (1-based) may see frames 0..h: allowed[h-1, t] = t <= h
         allowed = torch.arange(1 + H)[None, :] <= torch.arange(1, H + 1)[:, None]
         self.register_buffer("allowed", allowed, persistent=False)
@@ -178,6 +187,19 @@ class QueryFormer(nn.Module):
         z = self.mlp(q_h)  # line 14
         if self.code_norm is not None:
             z = self.code_norm(z) * self.code_gain
+        if self.code_bn is not None:
+            n = h * z.shape[-1]  # the first h steps' statistics (views: updated in place)
+            bn = self.code_bn
+            z = F.batch_norm(
+                z.reshape(b, n),
+                bn.running_mean[:n],
+                bn.running_var[:n],
+                bn.weight[:n],
+                bn.bias[:n],
+                self.training,
+                bn.momentum,
+                bn.eps,
+            ).reshape(z.shape)
         return z
 
 
@@ -260,6 +282,8 @@ class LatentDynamicsModel(nn.Module):
             difference to frame 0 (see :class:`QueryFormer`; causal: frame 0 <= h).
         code_gain: if > 0, LayerNorm on z then a learnable scalar gain initialised to this value,
             before FSQ (0 = none, z straight into FSQ as in Alg. 1).
+        code_batchnorm: BatchNorm of z before FSQ, statistics per step h over the batch (not in
+            Alg. 1); in eval mode its running statistics, so each clip's codes are its own.
     """
 
     def __init__(
@@ -277,6 +301,7 @@ class LatentDynamicsModel(nn.Module):
         temporal_cumsum: bool = False,
         change_values: bool = False,
         code_gain: float = 0.0,
+        code_batchnorm: bool = False,
     ) -> None:
         super().__init__()
         channels, levels = list(channels), list(levels)
@@ -292,7 +317,9 @@ class LatentDynamicsModel(nn.Module):
         self.H, self.image_size, self.grid = H, image_size, image_size // scale
         self.encoder = Encoder(channels, patch, kt, res_blocks)
         self.qformer = QueryFormer(
-            H, dim, self.grid, heads, change_values=change_values, code_gain=code_gain
+            H, dim, self.grid, heads, change_values=change_values,
+            code_gain=code_gain,
+            code_batchnorm=code_batchnorm,
         )
         self.fsq = FSQ(levels=levels, dim=dim)
         self.decoder = Decoder(

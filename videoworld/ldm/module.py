@@ -50,9 +50,9 @@ class LDMModule(L.LightningModule):
     Args:
         H: codes per clip (Go default 5, the paper's best; robot 9); must equal the shards' H.
         image_size: frame side in pixels; must equal the shards' image size.
-        patch, channels, levels, kt, res_blocks, mid_dilations, heads, decoder_pe, temporal_cumsum, change_values,
-            code_gain: the network,
-            see :class:`~videoworld.ldm.model.LatentDynamicsModel`.
+        patch, channels, levels, kt, res_blocks, mid_dilations, heads, decoder_pe, temporal_cumsum,
+            change_values, code_gain, code_batchnorm: the network, see
+            :class:`~videoworld.ldm.model.LatentDynamicsModel`.
         l1_weight: weight of an extra L1 term (the release adds L1 + LPIPS + GAN; 0 = the
             paper's MSE only; LPIPS and GAN are not implemented: no downloadable weights here).
         lr, weight_decay, betas: AdamW (Table A.1: 5.4e-5, 0.01, (0.5, 0.9)).
@@ -79,6 +79,7 @@ class LDMModule(L.LightningModule):
         temporal_cumsum: bool = True,
         change_values: bool = False,
         code_gain: float = 0.0,
+        code_batchnorm: bool = False,
         l1_weight: float = 0.0,
         lr: float = 2e-3,
         weight_decay: float = 0.01,
@@ -105,6 +106,7 @@ class LDMModule(L.LightningModule):
             temporal_cumsum=temporal_cumsum,
             change_values=change_values,
             code_gain=code_gain,
+            code_batchnorm=code_batchnorm,
         )
         self._evidence: Evidence | None = None
 
