@@ -1,8 +1,16 @@
 # LDM (supplement Alg. 1), CPU default for `make all` (DOMAIN=go): 64 px clips of 1+H = 6 frames,
 # patch-8 embedding to an 8x8 grid, 64 channels (the code width C), FSQ levels [8,5,5,5] (1000 codes: the AR
-# config's code_vocab). Deviations from Table A.1 for a ~10-minute CPU run: lr 2e-3, betas
+# config's code_vocab). Deviations from Table A.1 for a ~10-minute CPU run: lr 5e-3, betas
 # (0.9, 0.99), batch 16, 100 warm-up steps (the paper: 5.4e-5, (0.5, 0.9), 3e4 warm-up, 1e5
 # steps); fp32 (bf16 autocast is not faster for these 3D convolutions on CPU).
+# Code collapse fix (not in Alg. 1, both causal): code_batchnorm (BatchNorm of z before FSQ,
+# statistics per step h) and change_values (query values/keys of frames 1..h carry their feature
+# difference to frame 0). Measured on the ~1,800 shipped train clips, 89 val clips, 2 loaded cores:
+# without code_batchnorm every step used 1 code up to step 1000 (also with a LayerNorm + learnable
+# gain 3 before FSQ, and lr 2e-3 / 5e-3 / 8e-3): mse_ratio 1.16 vs copying frame 0, next-board 5.6%;
+# with it: step 250 18/9/10/15/9 distinct codes per step h, step 1000 60/50/50/61/59, but the
+# decoder does not use them yet: mse_ratio 1.13, next-board 5.6% (= pass clips): NOT at the bar.
+# ~0.3 CPU-s per training step (model alone), ~0.5 CPU-s per step in `videoworld fit` incl. data.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -44,7 +52,7 @@ model:
     decoder_pe: true
     temporal_cumsum: true
     change_values: true
-    code_gain: 3.0
+    code_batchnorm: true
     l1_weight: 0.0
     lr: 5.0e-3
     weight_decay: 0.01

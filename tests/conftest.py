@@ -38,8 +38,15 @@ def _toy_clip(rng: np.random.Generator, size: int, frames: int) -> np.ndarray:
     return np.concatenate(out, axis=1)
 
 
-def write_toy_frames(root: Path, games: dict[str, int], H: int = TINY_H, size: int = TINY_SIZE,
-                     clips_per_shard: int = 4, shards: int = 2, seed: int = 0) -> Path:
+def write_toy_frames(
+    root: Path,
+    games: dict[str, int],
+    H: int = TINY_H,
+    size: int = TINY_SIZE,
+    clips_per_shard: int = 4,
+    shards: int = 2,
+    seed: int = 0,
+) -> Path:
     rng = np.random.default_rng(seed)
     for split, n_shards in games.items():
         writer = ShardSetWriter(root / "go" / "frames" / split, recipe="tests.toy")

@@ -30,8 +30,9 @@ def test_random_player_is_legal_and_spares_its_eyes():
 
 
 def test_gnugo_beats_random_and_games_are_saved(tmp_path):
-    jobs = schedule({"kind": "random", "seed": 0}, [{"kind": "gtp", "level": 1, "seed": 0}], 2,
-                    sgf_dir=tmp_path)
+    jobs = schedule(
+        {"kind": "random", "seed": 0}, [{"kind": "gtp", "level": 1, "seed": 0}], 2, sgf_dir=tmp_path
+    )
     results = run_arena(jobs, workers=1, progress=False)
     assert [r.void for r in results] == [False, False]
     summary = summarise(results)
@@ -57,6 +58,9 @@ def test_forfeit_on_illegal_move():
 
 
 def test_dead_engine_voids_the_game():
-    r = play_game({"kind": "gtp", "command": "gnugo --mode gtp --no-such-flag", "name": "broken"},
-                  {"kind": "random"}, referee=None)
+    r = play_game(
+        {"kind": "gtp", "command": "gnugo --mode gtp --no-such-flag", "name": "broken"},
+        {"kind": "random"},
+        referee=None,
+    )
     assert r.void and r.reason

@@ -11,8 +11,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted(p for p in (ROOT / "configs").rglob("*.yaml"))
 # Paper-tier and GPU configs are built on the CPU here; the rest of their settings are kept.
-CPU = ["--trainer.accelerator", "cpu", "--trainer.devices", "1", "--trainer.strategy", "auto",
-       "--trainer.precision", "32-true"]
+CPU = [
+    "--trainer.accelerator",
+    "cpu",
+    "--trainer.devices",
+    "1",
+    "--trainer.strategy",
+    "auto",
+    "--trainer.precision",
+    "32-true",
+]
 
 
 def build(config: Path, *extra: str):
@@ -35,7 +43,9 @@ def test_there_are_configs():
     assert CONFIGS, "no YAML under configs/"
 
 
-@pytest.mark.parametrize("config", CONFIGS, ids=[str(p.relative_to(ROOT / "configs")) for p in CONFIGS])
+@pytest.mark.parametrize(
+    "config", CONFIGS, ids=[str(p.relative_to(ROOT / "configs")) for p in CONFIGS]
+)
 def test_config_builds(config, vw_env):
     cli = build(config)
     assert cli.model is not None and cli.datamodule is not None
@@ -44,8 +54,13 @@ def test_config_builds(config, vw_env):
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "videoworld.cli", *args], capture_output=True,
-                          text=True, cwd=ROOT, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "videoworld.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
 
 
 @pytest.mark.parametrize("config", [c for c in CONFIGS if "smoke" in c.parts][:1])

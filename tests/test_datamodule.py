@@ -46,7 +46,9 @@ def test_frames_unflatten_in_tile_order(frames_root):
 
     from videoworld.data import decode_member
 
-    raw = next(iter(tarfile_samples([{"url": str(frames_root / "go/frames/val/shard-000000.tar")}])))
+    raw = next(
+        iter(tarfile_samples([{"url": str(frames_root / "go/frames/val/shard-000000.tar")}]))
+    )
     tiled = decode_member("frames.png", raw["frames.png"])
     frame1 = batch["frames"][0, 1].permute(1, 2, 0).numpy()
     assert np.array_equal(frame1, tiled[:, 32:64])

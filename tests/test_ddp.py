@@ -29,17 +29,41 @@ def test_ddp_two_ranks_see_each_sample_once(frames_root, tmp_path, workers):
         f"      init_args: {{dirpath: {seen_dir}}}\n"
     )
     env = dict(os.environ, VW_DATA=str(frames_root), VW_RUNS=str(tmp_path / "runs"))
-    cmd = [sys.executable, "-m", "videoworld.cli", "fit", "--config", "configs/smoke/ldm.yaml",
-           "--config", str(probe), "--trainer.accelerator", "cpu", "--trainer.devices", "2",
-           "--trainer.strategy", "ddp", "--trainer.max_steps", "-1", "--trainer.max_epochs", "2",
-           "--trainer.limit_val_batches", "0", "--trainer.enable_checkpointing", "false",
-           "--data.init_args.batch_size", "2", "--data.init_args.num_workers", str(workers)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "videoworld.cli",
+        "fit",
+        "--config",
+        "configs/smoke/ldm.yaml",
+        "--config",
+        str(probe),
+        "--trainer.accelerator",
+        "cpu",
+        "--trainer.devices",
+        "2",
+        "--trainer.strategy",
+        "ddp",
+        "--trainer.max_steps",
+        "-1",
+        "--trainer.max_epochs",
+        "2",
+        "--trainer.limit_val_batches",
+        "0",
+        "--trainer.enable_checkpointing",
+        "false",
+        "--data.init_args.batch_size",
+        "2",
+        "--data.init_args.num_workers",
+        str(workers),
+    ]
     out = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     manifest = read_manifest(frames_root / "go" / "frames" / "train")
     for epoch in range(2):
-        per_rank = [json.loads((seen_dir / f"seen_rank{r}_epoch{epoch}.json").read_text())
-                    for r in range(2)]
+        per_rank = [
+            json.loads((seen_dir / f"seen_rank{r}_epoch{epoch}.json").read_text()) for r in range(2)
+        ]
         assert all(per_rank), "a rank saw nothing"
         total = Counter(k for keys in per_rank for k in keys)
         assert sum(total.values()) == manifest["num_samples"]

@@ -13,7 +13,7 @@ def _simulate(ratings: dict[str, float], games_per_pair: int, seed: int = 0):
     names = list(ratings)
     out = []
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             p = expected_score(ratings[a], ratings[b])
             for _ in range(games_per_pair):
                 out.append((a, b, float(rng.random() < p)))

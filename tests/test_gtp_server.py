@@ -49,8 +49,18 @@ def test_ids_comments_and_malformed_lines(server):
     assert server.handle("")[0] == "" and server.handle("# just a comment")[0] == ""
     assert server.handle("12 name")[0] == "=12 videoworld\n\n"
     assert server.handle("13 fly away")[0].startswith("?13 unknown command")
-    for bad in ["play", "play b", "play purple C3", "play b Z99", "boardsize x", "komi",
-                "genmove", "known_command", "boardsize 19", "undo"]:
+    for bad in [
+        "play",
+        "play b",
+        "play purple C3",
+        "play b Z99",
+        "boardsize x",
+        "komi",
+        "genmove",
+        "known_command",
+        "boardsize 19",
+        "undo",
+    ]:
         sign, msg = ask(server, bad)
         assert sign == "?" and msg, bad
     assert ask(server, "name") == ("=", "videoworld")  # still alive
@@ -62,8 +72,17 @@ def test_illegal_play_rejected(server):
     assert sign == "?" and "illegal" in msg
     # simple ko: set up a ko shape and try an immediate recapture
     server.handle("clear_board")
-    for line in ["play b D5", "play w E5", "play b E6", "play w F6", "play b E4", "play w F4",
-                 "play b pass", "play w G5", "play b F5"]:
+    for line in [
+        "play b D5",
+        "play w E5",
+        "play b E6",
+        "play w F6",
+        "play b E4",
+        "play w F4",
+        "play b pass",
+        "play w G5",
+        "play b F5",
+    ]:
         assert ask(server, line)[0] == "=", line
     assert server.board.get((4, 4)) is None  # black took the white stone at E5
     sign, msg = ask(server, "play w E5")  # the immediate retake
@@ -73,8 +92,11 @@ def test_illegal_play_rejected(server):
 @pytest.mark.gnugo
 def test_engine_plays_a_real_game_against_gnugo():
     """Our engine as a subprocess, driven over GTP by the arena against GNU Go level 1."""
-    ours = {"kind": "gtp", "command": f"{sys.executable} -m videoworld.cli gtp --player random",
-            "name": "videoworld-gtp"}
+    ours = {
+        "kind": "gtp",
+        "command": f"{sys.executable} -m videoworld.cli gtp --player random",
+        "name": "videoworld-gtp",
+    }
     result = play_game(ours, {"kind": "gtp", "level": 1, "seed": 0}, referee=None, max_moves=60)
     assert not result.void, result.reason
     assert len(result.moves) >= 20 and result.illegal_by is None

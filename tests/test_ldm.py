@@ -42,6 +42,7 @@ def tiny_model(H: int = 3, image_size: int = 32, **kw) -> LatentDynamicsModel:
         {"decoder_pe": False},
         {"decoder_pe": True},
         {"decoder_pe": True, "change_values": True, "code_gain": 3.0},
+        {"decoder_pe": True, "change_values": True, "code_batchnorm": True},
     ],
 )
 def test_query_h_never_sees_frames_after_h(kw):
@@ -60,6 +61,20 @@ def test_query_h_never_sees_frames_after_h(kw):
             if h < model.H:
                 assert not torch.equal(z2[:, h], z[:, h]), f"z^{h + 1} should see frame {h + 1}"
             assert torch.equal(model.quantize(z2)[1][:, :h], model.quantize(z)[1][:, :h])
+
+
+def test_code_batchnorm_statistics_never_mix_steps():
+    """In training mode too, the per-step BatchNorm of z^h uses statistics of step h only."""
+    model = tiny_model(change_values=True, code_batchnorm=True).train()
+    torch.manual_seed(3)
+    video = torch.rand(4, 1 + model.H, 3, 32, 32) * 2 - 1
+    with torch.no_grad():
+        z, _ = model.encode(video)
+        changed = video.clone()
+        changed[:, 2:] = torch.rand_like(changed[:, 2:]) * 2 - 1
+        z2, _ = model.encode(changed)
+    assert torch.equal(z2[:, :1], z[:, :1])
+    assert not torch.equal(z2[:, 1], z[:, 1])
 
 
 def test_encoder_features_of_frame_k_ignore_later_frames():

@@ -18,10 +18,21 @@ ROOT = Path(__file__).resolve().parents[1]
 def smoke_pipeline(tmp_path_factory) -> dict[str, Path]:
     base = tmp_path_factory.mktemp("pipeline")
     env = dict(os.environ, VW_DATA=str(base / "data"), VW_RUNS=str(base / "runs"))
-    out = subprocess.run(["make", "--no-print-directory", "all", "TIER=smoke"], cwd=ROOT, env=env,
-                         capture_output=True, text=True, timeout=900)
+    out = subprocess.run(
+        ["make", "--no-print-directory", "all", "TIER=smoke"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-4000:]
-    return {"data": base / "data" / "go", "runs": base / "runs" / "go", "env": env, "log": out.stdout}
+    return {
+        "data": base / "data" / "go",
+        "runs": base / "runs" / "go",
+        "env": env,
+        "log": out.stdout,
+    }
 
 
 @pytest.mark.slow
@@ -46,8 +57,14 @@ def test_smoke_chain_writes_every_artifact(smoke_pipeline):
 @pytest.mark.slow
 @pytest.mark.gnugo
 def test_second_make_all_is_a_noop(smoke_pipeline):
-    dry = subprocess.run(["make", "--no-print-directory", "-n", "all", "TIER=smoke"], cwd=ROOT,
-                         env=smoke_pipeline["env"], capture_output=True, text=True, timeout=120)
+    dry = subprocess.run(
+        ["make", "--no-print-directory", "-n", "all", "TIER=smoke"],
+        cwd=ROOT,
+        env=smoke_pipeline["env"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert dry.returncode == 0, dry.stderr
     for command in ("videoworld fit", "videoworld predict", "videoworld test", "go_shards"):
         assert command not in dry.stdout, dry.stdout

@@ -22,12 +22,17 @@ SMOKE = ROOT / "configs" / "robot" / "smoke"
 
 
 def test_windows_stay_inside_an_episode():
-    clips = [{"__key__": f"e{e:06d}_t{t:04d}", "__shard__": "s", "__index__": i}
-             for i, (e, t) in enumerate([(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (2, 0)])]
+    clips = [
+        {"__key__": f"e{e:06d}_t{t:04d}", "__shard__": "s", "__index__": i}
+        for i, (e, t) in enumerate([(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (2, 0)])
+    ]
     wins = list(_windows(iter(clips), steps=2, every=1))
     keys = [[p["__key__"] for p in w["parts"]] for w in wins]
-    assert keys == [["e000000_t0000", "e000000_t0001"], ["e000000_t0001", "e000000_t0002"],
-                    ["e000001_t0000", "e000001_t0001"]]
+    assert keys == [
+        ["e000000_t0000", "e000000_t0001"],
+        ["e000000_t0001", "e000000_t0002"],
+        ["e000001_t0000", "e000001_t0001"],
+    ]
     assert [windows_in(n, 2, 1) for n in (3, 2, 1)] == [2, 1, 0]
 
 
@@ -37,8 +42,16 @@ def test_ar_robot_data_is_label_free():
 
 
 def test_summary_splits_groups_and_phrasings():
-    recs = [{"agent": "a", "task": "open_drawer", "group": "open_close", "instruction_split": s, "success": ok}
-            for s, ok in (("train", True), ("train", False), ("heldout", True))]
+    recs = [
+        {
+            "agent": "a",
+            "task": "open_drawer",
+            "group": "open_close",
+            "instruction_split": s,
+            "success": ok,
+        }
+        for s, ok in (("train", True), ("train", False), ("heldout", True))
+    ]
     res = summarise(recs)["a"]
     assert res["groups"]["open_close"] == {"success": pytest.approx(2 / 3), "n": 3}
     assert res["splits"]["train"]["success"] == 0.5 and res["splits"]["heldout"]["success"] == 1.0
@@ -49,9 +62,29 @@ def robot_root(tmp_path_factory) -> Path:
     from data_recipes.robot_demos import main as demos
 
     root = tmp_path_factory.mktemp("robot")
-    demos(["--out", str(root / "data" / "robot"), "--tasks", "open_drawer", "--train-episodes", "2",
-           "--val-episodes", "1", "--image-size", "32", "--H", "2", "--clip-every", "1", "--workers", "1",
-           "--episodes-per-shard", "1", "--quiet"])
+    demos(
+        [
+            "--out",
+            str(root / "data" / "robot"),
+            "--tasks",
+            "open_drawer",
+            "--train-episodes",
+            "2",
+            "--val-episodes",
+            "1",
+            "--image-size",
+            "32",
+            "--H",
+            "2",
+            "--clip-every",
+            "1",
+            "--workers",
+            "1",
+            "--episodes-per-shard",
+            "1",
+            "--quiet",
+        ]
+    )
     return root
 
 
@@ -63,16 +96,34 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
     monkeypatch.setenv("VW_RUNS", str(robot_root / "runs"))
     runs = robot_root / "runs" / "robot"
     quiet = ["--trainer.enable_progress_bar", "false"]
-    short = [*quiet, "--trainer.max_steps", "6", "--trainer.val_check_interval", "6"]  # stages train in seconds
+    short = [
+        *quiet,
+        "--trainer.max_steps",
+        "6",
+        "--trainer.val_check_interval",
+        "6",
+    ]  # stages train in seconds
     for stage, export in (("tokenizer", "tokens"), ("ldm", "codes")):
         main(["fit", "--config", str(SMOKE / f"{stage}.yaml"), *short])
         for split in ("train", "val"):
-            main(["predict", "--config", str(SMOKE / f"{stage}.yaml"), "--ckpt_path",
-                  str(runs / stage / "checkpoints" / "best.ckpt"), "--data.init_args.predict_split", split,
-                  "--data.init_args.batch_size", "64"])
+            main(
+                [
+                    "predict",
+                    "--config",
+                    str(SMOKE / f"{stage}.yaml"),
+                    "--ckpt_path",
+                    str(runs / stage / "checkpoints" / "best.ckpt"),
+                    "--data.init_args.predict_split",
+                    split,
+                    "--data.init_args.batch_size",
+                    "64",
+                ]
+            )
         assert (robot_root / "data" / "robot" / export / "train" / "manifest.json").is_file()
     for stage in ("ar", "ar_video_only", "ar_oracle", "idm"):
-        main(["fit", "--config", str(SMOKE / f"{stage}.yaml"), *(short if stage == "idm" else quiet)])
+        main(
+            ["fit", "--config", str(SMOKE / f"{stage}.yaml"), *(short if stage == "idm" else quiet)]
+        )
         assert (runs / stage / "checkpoints" / "best.ckpt").is_file(), stage
     main(["test", "--config", str(SMOKE / "eval.yaml")])
     results = json.loads((runs / "eval" / "eval.json").read_text())
@@ -91,8 +142,14 @@ def test_eval_seeds_avoid_recorded_episodes(robot_root):
     from videoworld.evaluate.robot_data import RobotEvalData
 
     data = robot_root / "data" / "robot"
-    with pytest.raises(ValueError, match="first_seed"):  # the recipe reset train episode 0 with seed 0
-        RobotEvalData(data_dir=data, tasks=["push_red_block_left"], rollouts_per_task=2, first_seed=0).jobs()
+    with pytest.raises(
+        ValueError, match="first_seed"
+    ):  # the recipe reset train episode 0 with seed 0
+        RobotEvalData(
+            data_dir=data, tasks=["push_red_block_left"], rollouts_per_task=2, first_seed=0
+        ).jobs()
     jobs = RobotEvalData(data_dir=data, rollouts_per_group=4).jobs()
-    per_group = {g: sum(j["group"] == g for j in jobs) for g in ("push", "open_close", "turn_on_off")}
+    per_group = {
+        g: sum(j["group"] == g for j in jobs) for g in ("push", "open_close", "turn_on_off")
+    }
     assert per_group == {"push": 6, "open_close": 4, "turn_on_off": 4}  # ceil(4 / tasks) per task

@@ -27,7 +27,11 @@ from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.vocab import IM_END, INSTR, RobotLayout, Vocab, WordVocab
 
 ACTION_DIM, GRIPPER = 7, 6
-DEFAULT_MODEL, DEFAULT_LAYOUT, DEFAULT_OPTIM = TransformerConfig(), LayoutConfig(domain="robot"), OptimConfig()
+DEFAULT_MODEL, DEFAULT_LAYOUT, DEFAULT_OPTIM = (
+    TransformerConfig(),
+    LayoutConfig(domain="robot"),
+    OptimConfig(),
+)
 
 
 class OracleModule(L.LightningModule):
@@ -41,27 +45,44 @@ class OracleModule(L.LightningModule):
         gripper_weight: weight of the gripper's binary cross-entropy against the MSE.
     """
 
-    def __init__(self, model: TransformerConfig = DEFAULT_MODEL, layout: LayoutConfig = DEFAULT_LAYOUT,
-                 optim: OptimConfig = DEFAULT_OPTIM, gripper_weight: float = 0.1) -> None:
+    def __init__(
+        self,
+        model: TransformerConfig = DEFAULT_MODEL,
+        layout: LayoutConfig = DEFAULT_LAYOUT,
+        optim: OptimConfig = DEFAULT_OPTIM,
+        gripper_weight: float = 0.1,
+    ) -> None:
         super().__init__()
         model, layout = as_dataclass(TransformerConfig, model), as_dataclass(LayoutConfig, layout)
         optim = as_dataclass(OptimConfig, optim)
         self.save_hyperparameters()
-        self.hparams.update(model=json.loads(json.dumps(asdict(model))), layout=json.loads(json.dumps(asdict(layout))),
-                            optim=json.loads(json.dumps(asdict(optim))))
+        self.hparams.update(
+            model=json.loads(json.dumps(asdict(model))),
+            layout=json.loads(json.dumps(asdict(layout))),
+            optim=json.loads(json.dumps(asdict(optim))),
+        )
         if layout.domain != "robot":
-            raise ValueError(f"the oracle is a robot baseline: set layout.domain: robot (got {layout.domain!r})")
+            raise ValueError(
+                f"the oracle is a robot baseline: set layout.domain: robot (got {layout.domain!r})"
+            )
         self.cfg, self.optim_cfg = layout, optim
         self.vocab = Vocab(layout.frame_vocab, 0)
-        self.layout = RobotLayout(self.vocab, layout.H, layout.tokens_per_frame, layout.steps, "video")
+        self.layout = RobotLayout(
+            self.vocab, layout.H, layout.tokens_per_frame, layout.steps, "video"
+        )
         if self.layout.seq_len > model.max_seq_len:
-            raise ValueError(f"sequences have {self.layout.seq_len} positions > model.max_seq_len {model.max_seq_len}")
+            raise ValueError(
+                f"sequences have {self.layout.seq_len} positions > model.max_seq_len {model.max_seq_len}"
+            )
         self.words = WordVocab(layout.words)
         self.net = Transformer(model, self.vocab.size, len(self.words), INSTR)
         self.action_head = nn.Linear(model.d_model, ACTION_DIM)
         # the <im_end> position of every step: its hidden state has seen the step's whole frame
-        self.register_buffer("act_pos", torch.tensor([i for i, f in enumerate(self.layout.forced) if f == IM_END]),
-                             persistent=False)
+        self.register_buffer(
+            "act_pos",
+            torch.tensor([i for i, f in enumerate(self.layout.forced) if f == IM_END]),
+            persistent=False,
+        )
 
     def forward(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
         """``tokens`` [B, k, h, w] (k <= K) -> raw action outputs [B, k, 7] (gripper as a logit)."""
@@ -85,13 +106,21 @@ class OracleModule(L.LightningModule):
 
     def loss(self, batch: dict) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         if int(batch["tokens"].max()) >= self.cfg.frame_vocab:
-            raise ValueError(f"frame token id {int(batch['tokens'].max())} >= layout.frame_vocab "
-                             f"{self.cfg.frame_vocab}: set layout.frame_vocab to the tokenizer's codebook_size")
+            raise ValueError(
+                f"frame token id {int(batch['tokens'].max())} >= layout.frame_vocab "
+                f"{self.cfg.frame_vocab}: set layout.frame_vocab to the tokenizer's codebook_size"
+            )
         out, target = self(batch["tokens"], batch["instruction"]), batch["actions"].float()
         mse = F.mse_loss(out[..., :GRIPPER], target[..., :GRIPPER])
-        bce = F.binary_cross_entropy_with_logits(out[..., GRIPPER], (target[..., GRIPPER] > 0).float())
+        bce = F.binary_cross_entropy_with_logits(
+            out[..., GRIPPER], (target[..., GRIPPER] > 0).float()
+        )
         acc = ((out[..., GRIPPER] > 0) == (target[..., GRIPPER] > 0)).float().mean()
-        return mse + self.hparams.gripper_weight * bce, {"mse": mse.detach(), "bce": bce.detach(), "gripper_acc": acc}
+        return mse + self.hparams.gripper_weight * bce, {
+            "mse": mse.detach(),
+            "bce": bce.detach(),
+            "gripper_acc": acc,
+        }
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         loss, logs = self.loss(batch)
@@ -109,7 +138,9 @@ class OracleModule(L.LightningModule):
     def on_validation_epoch_end(self) -> None:
         if self.trainer.sanity_checking or self.trainer.log_dir is None:
             return
-        metrics = {k: float(v) for k, v in self.trainer.callback_metrics.items() if k.startswith("val/")}
+        metrics = {
+            k: float(v) for k, v in self.trainer.callback_metrics.items() if k.startswith("val/")
+        }
         metrics["step"] = int(self.global_step)
         path = Path(self.trainer.log_dir) / "metrics.json"
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -118,8 +149,10 @@ class OracleModule(L.LightningModule):
     def configure_optimizers(self):
         o = self.optim_cfg
         params = list(self.parameters())
-        groups = [{"params": [p for p in params if p.dim() >= 2], "weight_decay": o.weight_decay},
-                  {"params": [p for p in params if p.dim() < 2], "weight_decay": 0.0}]
+        groups = [
+            {"params": [p for p in params if p.dim() >= 2], "weight_decay": o.weight_decay},
+            {"params": [p for p in params if p.dim() < 2], "weight_decay": 0.0},
+        ]
         opt = torch.optim.AdamW(groups, lr=o.lr, betas=tuple(o.betas))
         end = o.decay_steps or max(self.trainer.max_steps, 0)
 
@@ -128,7 +161,9 @@ class OracleModule(L.LightningModule):
                 return (step + 1) / o.warmup_steps
             if end <= o.warmup_steps:
                 return 1.0
-            return 1.0 - (1.0 - o.min_lr_ratio) * min(1.0, (step - o.warmup_steps) / (end - o.warmup_steps))
+            return 1.0 - (1.0 - o.min_lr_ratio) * min(
+                1.0, (step - o.warmup_steps) / (end - o.warmup_steps)
+            )
 
         sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}

@@ -72,8 +72,12 @@ def _windows(samples: Iterator[dict], steps: int, every: int) -> Iterator[dict]:
     def flush():
         for start in range(0, len(current) - steps + 1, every):
             part = current[start : start + steps]
-            yield {"__key__": part[0]["__key__"], "__shard__": part[0]["__shard__"],
-                   "__index__": part[0]["__index__"], "parts": part}
+            yield {
+                "__key__": part[0]["__key__"],
+                "__shard__": part[0]["__shard__"],
+                "__index__": part[0]["__index__"],
+                "parts": part,
+            }
 
     for s in samples:
         if current and episode_of(s["__key__"]) != episode_of(current[-1]["__key__"]):
@@ -93,7 +97,9 @@ def read_instructions(episodes_dir: Path) -> dict[int, str]:
             f"(data_recipes/robot_demos.py writes frames/ and episodes/ together)"
         )
     for shard in shards:
-        for s in tarfile_samples([{"url": str(shard)}], select_files=lambda f: f.endswith("meta.json")):
+        for s in tarfile_samples(
+            [{"url": str(shard)}], select_files=lambda f: f.endswith("meta.json")
+        ):
             out[episode_of(s["__key__"] + "_t0")] = json.loads(s["meta.json"])["instruction"]
     return out
 
@@ -136,10 +142,24 @@ class ARRobotData(ShardDataModule):
             self.sources["codes"] = ("codes.npy",)
         if self.with_actions:
             self.sources["frames"] = ("meta.json",)
-        super().__init__(data_dir=data_dir, batch_size=batch_size, num_workers=num_workers,
-                         shuffle_buffer=shuffle_buffer, resampled=resampled, epoch_samples=epoch_samples,
-                         train_split=train_split, val_split=val_split, predict_split=val_split, seed=seed)
-        self.steps, self.window_every, self.ldm, self.require_dense = steps, window_every, ldm, require_dense
+        super().__init__(
+            data_dir=data_dir,
+            batch_size=batch_size,
+            num_workers=num_workers,
+            shuffle_buffer=shuffle_buffer,
+            resampled=resampled,
+            epoch_samples=epoch_samples,
+            train_split=train_split,
+            val_split=val_split,
+            predict_split=val_split,
+            seed=seed,
+        )
+        self.steps, self.window_every, self.ldm, self.require_dense = (
+            steps,
+            window_every,
+            ldm,
+            require_dense,
+        )
         self._instructions: dict[str, dict[int, str]] = {}
 
     def _check_dense(self, split: str) -> None:
@@ -161,12 +181,19 @@ class ARRobotData(ShardDataModule):
 
     def shard_counts(self, split: str, train: bool) -> list[int]:
         root = self.split_dir("tokens", split)
-        return [sum(windows_in(n, self.steps, self.window_every) for n in _shard_episode_counts(root / name))
-                for name in self.shard_names(split)]
+        return [
+            sum(
+                windows_in(n, self.steps, self.window_every)
+                for n in _shard_episode_counts(root / name)
+            )
+            for name in self.shard_names(split)
+        ]
 
     def dataset(self, split: str, train: bool) -> wds.DataPipeline:
         if self.hparams.resampled:
-            raise ValueError("ARRobotData builds windows from whole shards: resampled: true is not supported")
+            raise ValueError(
+                "ARRobotData builds windows from whole shards: resampled: true is not supported"
+            )
         self._check_dense(split)
         names = self.shard_names(split)
         roots = {s: self.split_dir(s, split) for s in self.sources}
@@ -176,7 +203,9 @@ class ARRobotData(ShardDataModule):
         stages.append(partial(_zip_sources, roots=roots, members=self.sources))
         stages.append(partial(_windows, steps=self.steps, every=self.window_every))
         if train and self.hparams.shuffle_buffer > 1:
-            stages.append(wds.shuffle(self.hparams.shuffle_buffer, rng=random.Random(self.hparams.seed)))
+            stages.append(
+                wds.shuffle(self.hparams.shuffle_buffer, rng=random.Random(self.hparams.seed))
+            )
         stages.append(wds.map(partial(self._decode_window, instructions=self.instructions(split))))
         return wds.DataPipeline(*stages)
 
@@ -186,14 +215,18 @@ class ARRobotData(ShardDataModule):
         tokens = np.stack([p["tokens.npy"][0] for p in parts]).astype(np.int64)
         out: dict[str, Any] = {"tokens": torch.from_numpy(tokens)}
         if self.ldm == "codes":
-            out["codes"] = torch.from_numpy(np.stack([p["codes.npy"] for p in parts]).astype(np.int64))
+            out["codes"] = torch.from_numpy(
+                np.stack([p["codes.npy"] for p in parts]).astype(np.int64)
+            )
         if self.with_actions:
             acts = np.stack([np.asarray(p["meta.json"]["actions"][0], np.float32) for p in parts])
             out["actions"] = torch.from_numpy(acts)
         key = window["__key__"]
         ep = episode_of(key)
         if ep not in instructions:
-            raise KeyError(f"episode {ep} of clip {key} has no episodes/ meta.json: re-run the robot recipe")
+            raise KeyError(
+                f"episode {ep} of clip {key} has no episodes/ meta.json: re-run the robot recipe"
+            )
         out["instruction"] = instructions[ep]
         for k in ("__key__", "__shard__", "__index__"):
             out[k] = window[k]
@@ -207,12 +240,33 @@ class OracleRobotData(ARRobotData):
     label_free: ClassVar[bool] = False
     with_actions: ClassVar[bool] = True
 
-    def __init__(self, data_dir: Path = Path("data/robot"), batch_size: int = 16, num_workers: int = 0,
-                 shuffle_buffer: int = 1000, resampled: bool = False, epoch_samples: int | None = None,
-                 train_split: str = "train", val_split: str = "val",
-                 seed: int = 0, steps: int = 4, window_every: int = 1, require_dense: bool = True) -> None:
-        super().__init__(data_dir=data_dir, batch_size=batch_size, num_workers=num_workers,
-                         shuffle_buffer=shuffle_buffer, resampled=resampled, epoch_samples=epoch_samples,
-                         train_split=train_split, val_split=val_split,
-                         seed=seed, steps=steps, window_every=window_every, ldm="none",
-                         require_dense=require_dense)
+    def __init__(
+        self,
+        data_dir: Path = Path("data/robot"),
+        batch_size: int = 16,
+        num_workers: int = 0,
+        shuffle_buffer: int = 1000,
+        resampled: bool = False,
+        epoch_samples: int | None = None,
+        train_split: str = "train",
+        val_split: str = "val",
+        seed: int = 0,
+        steps: int = 4,
+        window_every: int = 1,
+        require_dense: bool = True,
+    ) -> None:
+        super().__init__(
+            data_dir=data_dir,
+            batch_size=batch_size,
+            num_workers=num_workers,
+            shuffle_buffer=shuffle_buffer,
+            resampled=resampled,
+            epoch_samples=epoch_samples,
+            train_split=train_split,
+            val_split=val_split,
+            seed=seed,
+            steps=steps,
+            window_every=window_every,
+            ldm="none",
+            require_dense=require_dense,
+        )

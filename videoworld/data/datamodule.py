@@ -117,10 +117,19 @@ class ShardDataModule(L.LightningDataModule):
         super().__init__()
         self.save_hyperparameters()
         # a subclass may expose only some of these arguments: keep the base's values too
-        base = dict(data_dir=data_dir, batch_size=batch_size, num_workers=num_workers,
-                    shuffle_buffer=shuffle_buffer, resampled=resampled, epoch_samples=epoch_samples,
-                    train_split=train_split, val_split=val_split, test_split=test_split,
-                    predict_split=predict_split, seed=seed)
+        base = dict(
+            data_dir=data_dir,
+            batch_size=batch_size,
+            num_workers=num_workers,
+            shuffle_buffer=shuffle_buffer,
+            resampled=resampled,
+            epoch_samples=epoch_samples,
+            train_split=train_split,
+            val_split=val_split,
+            test_split=test_split,
+            predict_split=predict_split,
+            seed=seed,
+        )
         for key, value in base.items():
             self.hparams.setdefault(key, value)
         self.data_dir = Path(data_dir)

@@ -31,7 +31,9 @@ class MirrorShardWriter(BasePredictionWriter):
         recipe: recorded in the manifest (e.g. ``tokenizer export``).
     """
 
-    def __init__(self, output: str = "tokens", source: str = "frames", recipe: str = "export") -> None:
+    def __init__(
+        self, output: str = "tokens", source: str = "frames", recipe: str = "export"
+    ) -> None:
         super().__init__(write_interval="batch")
         self.output, self.source, self.recipe = output, source, recipe
         self._pending: dict[str, dict[int, dict[str, Any]]] = defaultdict(dict)
@@ -49,21 +51,32 @@ class MirrorShardWriter(BasePredictionWriter):
         self._pending.clear()
         self._written.clear()
 
-    def write_on_batch_end(self, trainer, pl_module, prediction, batch_indices, batch, batch_idx, dataloader_idx=0):
+    def write_on_batch_end(
+        self, trainer, pl_module, prediction, batch_indices, batch, batch_idx, dataloader_idx=0
+    ):
         _, out_dir, _ = self._dirs(trainer)
-        arrays = {k: v.detach().cpu().numpy() if torch.is_tensor(v) else np.asarray(v) for k, v in prediction.items()}
-        for row, (shard, index, key) in enumerate(zip(batch["__shard__"], batch["__index__"].tolist(), batch["__key__"])):
+        arrays = {
+            k: v.detach().cpu().numpy() if torch.is_tensor(v) else np.asarray(v)
+            for k, v in prediction.items()
+        }
+        for row, (shard, index, key) in enumerate(
+            zip(batch["__shard__"], batch["__index__"].tolist(), batch["__key__"])
+        ):
             self._pending[shard][index] = {"__key__": key, **{k: a[row] for k, a in arrays.items()}}
             if len(self._pending[shard]) == self._counts[shard]:
                 samples = self._pending.pop(shard)
                 index_from_name = int(shard.split("-")[1].split(".")[0])
-                self._written[shard] = write_shard(out_dir, index_from_name, (samples[i] for i in sorted(samples)))
+                self._written[shard] = write_shard(
+                    out_dir, index_from_name, (samples[i] for i in sorted(samples))
+                )
 
     def on_predict_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         src, out_dir, split = self._dirs(trainer)
         if self._pending:
             missing = {s: self._counts[s] - len(v) for s, v in self._pending.items()}
-            raise RuntimeError(f"export to {out_dir}: shards incomplete at the end of predict: {missing}")
+            raise RuntimeError(
+                f"export to {out_dir}: shards incomplete at the end of predict: {missing}"
+            )
         gathered = [self._written]
         if trainer.world_size > 1:
             gathered = [None] * trainer.world_size

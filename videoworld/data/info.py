@@ -25,6 +25,10 @@ def main(argv: list[str] | None = None, prog: str = "videoworld data shard-info"
             if name.startswith("__"):
                 continue
             value = decode_member(name, data)
-            desc = f"{value.dtype} {list(value.shape)}" if hasattr(value, "shape") else repr(value)[:120]
+            desc = (
+                f"{value.dtype} {list(value.shape)}"
+                if hasattr(value, "shape")
+                else repr(value)[:120]
+            )
             print(f"  {name}: {desc}")
     return 0

@@ -112,7 +112,9 @@ def write_shard(split_dir: Path | str, index: int, samples: Iterable[Mapping[str
         for sample in samples:
             if "__key__" not in sample:
                 raise KeyError(f"sample for shard {SHARD_PATTERN % index} has no '__key__'")
-            sink.write({k: (v if k == "__key__" else encode_member(k, v)) for k, v in sample.items()})
+            sink.write(
+                {k: (v if k == "__key__" else encode_member(k, v)) for k, v in sample.items()}
+            )
             count += 1
     except BaseException:
         sink.tarstream.close()
@@ -167,7 +169,9 @@ class ShardSetWriter:
         return count
 
     def _save(self, fields: Mapping[str, Any]) -> dict:
-        manifest = json.loads((self.dir / MANIFEST).read_text()) if (self.dir / MANIFEST).is_file() else {}
+        manifest = (
+            json.loads((self.dir / MANIFEST).read_text()) if (self.dir / MANIFEST).is_file() else {}
+        )
         manifest.update(fields)
         counts = dict(sorted(self._counts.items()))
         manifest.update(
@@ -185,4 +189,6 @@ class ShardSetWriter:
 
     def finish(self, **fields: Any) -> dict:
         """Write the final manifest (counts, shapes, dtypes, source, ... as given)."""
-        return self._save({**fields, "complete": True, "written_at": time.strftime("%Y-%m-%d %H:%M:%S")})
+        return self._save(
+            {**fields, "complete": True, "written_at": time.strftime("%Y-%m-%d %H:%M:%S")}
+        )

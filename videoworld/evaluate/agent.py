@@ -65,8 +65,16 @@ class AgentConfig:
 class VideoWorldAgent:
     """Batched move prediction for positions (offline metrics) and single moves (play)."""
 
-    def __init__(self, ar: Any, idm: Any | None = None, mover: str = "idm", max_retries: int = 8,
-                 retry_temperature: float = 1.0, retry_top_k: int = 0, seed: int = 0) -> None:
+    def __init__(
+        self,
+        ar: Any,
+        idm: Any | None = None,
+        mover: str = "idm",
+        max_retries: int = 8,
+        retry_temperature: float = 1.0,
+        retry_top_k: int = 0,
+        seed: int = 0,
+    ) -> None:
         if mover not in ("idm", "reader"):
             raise ValueError(f"mover must be 'idm' or 'reader', got {mover!r}")
         if mover == "idm" and idm is None:
@@ -74,24 +82,38 @@ class VideoWorldAgent:
         self.ar, self.idm, self.mover = ar.eval(), (idm.eval() if idm is not None else None), mover
         self.tokenizer = ar.tokenizer
         if self.tokenizer is None:
-            raise ValueError("the AR checkpoint has no tokenizer_ckpt: the agent needs it to see boards")
-        self.max_retries, self.retry_temperature, self.retry_top_k = max_retries, retry_temperature, retry_top_k
+            raise ValueError(
+                "the AR checkpoint has no tokenizer_ckpt: the agent needs it to see boards"
+            )
+        self.max_retries, self.retry_temperature, self.retry_top_k = (
+            max_retries,
+            retry_temperature,
+            retry_top_k,
+        )
         self.generator = torch.Generator().manual_seed(seed)
         self.video_only = not getattr(ar, "uses_codes", True)
 
     @torch.no_grad()
-    def propose(self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0) -> dict[str, torch.Tensor]:
+    def propose(
+        self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0
+    ) -> dict[str, torch.Tensor]:
         """Frames uint8 [B, 3, S, S] of Black-to-move boards -> move ``logits`` [B, 82] (or reader
         moves as one-hot), the generated ``next_frame`` and ``codes``."""
         tokens = self.tokenizer.encode(frames)
-        gen = self.ar.generate_move(tokens, temperature=temperature, top_k=top_k,
-                                    generator=self.generator if temperature > 0 else None)
+        gen = self.ar.generate_move(
+            tokens,
+            temperature=temperature,
+            top_k=top_k,
+            generator=self.generator if temperature > 0 else None,
+        )
         next_frame = gen["next_frame"]
         if self.mover == "reader":
             logits = torch.full((frames.shape[0], PASS + 1), -1e9)
             for i in range(frames.shape[0]):
                 before = read_board(frames[i].permute(1, 2, 0).numpy()).grid
-                after_img = (next_frame[i].clamp(0, 1) * 255).round().byte().permute(1, 2, 0).numpy()
+                after_img = (
+                    (next_frame[i].clamp(0, 1) * 255).round().byte().permute(1, 2, 0).numpy()
+                )
                 move = move_between(before, read_board(after_img).grid)
                 logits[i, PASS if move in (None, "unknown") else move_to_class(move)] = 0.0
         else:
@@ -131,15 +153,24 @@ class VideoWorldAgent:
 class VideoWorldPlayer:
     """The agent as an arena / GTP player, built from checkpoint paths (picklable spec)."""
 
-    def __init__(self, ar_ckpt: str = "runs/go/ar/checkpoints/best.ckpt",
-                 idm_ckpt: str | None = "runs/go/idm/checkpoints/best.ckpt", mover: str = "idm",
-                 max_retries: int = 8, seed: int = 0, name: str = "videoworld",
-                 config: str | None = None, threads: int = 1) -> None:
+    def __init__(
+        self,
+        ar_ckpt: str = "runs/go/ar/checkpoints/best.ckpt",
+        idm_ckpt: str | None = "runs/go/idm/checkpoints/best.ckpt",
+        mover: str = "idm",
+        max_retries: int = 8,
+        seed: int = 0,
+        name: str = "videoworld",
+        config: str | None = None,
+        threads: int = 1,
+    ) -> None:
         from videoworld.ar.module import ARModule
 
         torch.set_num_threads(threads)
         self.name = name
-        ar = ARModule.load_from_checkpoint(_require(Path(ar_ckpt), "make ar", "AR"), map_location="cpu")
+        ar = ARModule.load_from_checkpoint(
+            _require(Path(ar_ckpt), "make ar", "AR"), map_location="cpu"
+        )
         idm = None
         if mover == "idm":
             from videoworld.idm.module import load_idm

@@ -70,9 +70,16 @@ def _referee_result(moves: list[tuple[str, Any]], size: int, komi: float, comman
         return ref.send("final_score")
 
 
-def play_game(black: dict, white: dict, game_id: int = 0, size: int = 9, komi: float = 7.5,
-              max_moves: int = 250, referee: str | None = REFEREE,
-              sgf_dir: Path | None = None) -> GameResult:
+def play_game(
+    black: dict,
+    white: dict,
+    game_id: int = 0,
+    size: int = 9,
+    komi: float = 7.5,
+    max_moves: int = 250,
+    referee: str | None = REFEREE,
+    sgf_dir: Path | None = None,
+) -> GameResult:
     """Play one game between two player specs and return its :class:`GameResult`."""
     start = time.monotonic()
     players = {"b": _player(black), "w": _player(white)}
@@ -89,13 +96,19 @@ def play_game(black: dict, white: dict, game_id: int = 0, size: int = 9, komi: f
             if (getattr(players[colour], "last_stats", None) or {}).get("first_try_illegal"):
                 res.first_try_illegal[name] = res.first_try_illegal.get(name, 0) + 1
             if move == "resign":
-                res.winner, res.result = ("w" if colour == "b" else "b"), f"{'W' if colour == 'b' else 'B'}+R"
+                res.winner, res.result = (
+                    ("w" if colour == "b" else "b"),
+                    f"{'W' if colour == 'b' else 'B'}+R",
+                )
                 break
             try:
                 board.play(move)
             except IllegalMove as err:
                 res.illegal_by, res.reason = colour, f"illegal move {to_vertex(move)}: {err}"
-                res.winner, res.result = ("w" if colour == "b" else "b"), f"{'W' if colour == 'b' else 'B'}+F"
+                res.winner, res.result = (
+                    ("w" if colour == "b" else "b"),
+                    f"{'W' if colour == 'b' else 'B'}+F",
+                )
                 break
             players["w" if colour == "b" else "b"].observe(colour, move)
         if not res.result:
@@ -114,8 +127,14 @@ def play_game(black: dict, white: dict, game_id: int = 0, size: int = 9, komi: f
     res.seconds = round(time.monotonic() - start, 2)
     if sgf_dir is not None and not res.void:
         sgf_dir.mkdir(parents=True, exist_ok=True)
-        record = GameRecord(moves=list(board.moves), size=size, komi=komi, result=res.result,
-                            source=f"arena {res.black} vs {res.white}", game_id=game_id)
+        record = GameRecord(
+            moves=list(board.moves),
+            size=size,
+            komi=komi,
+            result=res.result,
+            source=f"arena {res.black} vs {res.white}",
+            game_id=game_id,
+        )
         (sgf_dir / f"game_{game_id:05d}.sgf").write_bytes(to_sgf(record))
     return res
 
@@ -144,15 +163,24 @@ def run_arena(jobs: Iterable[dict], workers: int = 2, progress: bool = True) -> 
     return sorted(results, key=lambda r: r.game_id)
 
 
-def schedule(agent: dict, opponents: list[dict], games_per_opponent: int, start_id: int = 0,
-             **game_kwargs: Any) -> list[dict]:
+def schedule(
+    agent: dict,
+    opponents: list[dict],
+    games_per_opponent: int,
+    start_id: int = 0,
+    **game_kwargs: Any,
+) -> list[dict]:
     """Jobs for ``agent`` against each opponent, alternating colours game by game."""
     jobs = []
     gid = start_id
     for opp in opponents:
         for i in range(games_per_opponent):
             # a new seed per game: GNU Go and the random player are deterministic per seed
-            rival = dict(opp, seed=opp.get("seed", 0) + i) if opp.get("kind") in ("gtp", "random") else opp
+            rival = (
+                dict(opp, seed=opp.get("seed", 0) + i)
+                if opp.get("kind") in ("gtp", "random")
+                else opp
+            )
             black, white = (agent, rival) if i % 2 == 0 else (rival, agent)
             jobs.append(dict(black=black, white=white, game_id=gid, **game_kwargs))
             gid += 1
@@ -161,9 +189,13 @@ def schedule(agent: dict, opponents: list[dict], games_per_opponent: int, start_
 
 def summarise(results: list[GameResult]) -> dict:
     """Win/loss/void counts per pairing and referee agreement."""
-    out: dict[str, Any] = {"games": len(results), "void": sum(r.void for r in results),
-                           "referee_disagreements": sum(r.referee_agrees is False for r in results),
-                           "forfeits": sum(r.illegal_by is not None for r in results), "pairs": {}}
+    out: dict[str, Any] = {
+        "games": len(results),
+        "void": sum(r.void for r in results),
+        "referee_disagreements": sum(r.referee_agrees is False for r in results),
+        "forfeits": sum(r.illegal_by is not None for r in results),
+        "pairs": {},
+    }
     for r in results:
         if r.void:
             continue
@@ -178,7 +210,9 @@ def summarise(results: list[GameResult]) -> dict:
         for name, n in r.genmoves.items():
             moves.setdefault(name, [0, 0])[0] += n
             moves[name][1] += r.first_try_illegal.get(name, 0)
-    out["legal_first_try_pct"] = {n: 100 * (1 - bad / max(total, 1)) for n, (total, bad) in moves.items()}
+    out["legal_first_try_pct"] = {
+        n: 100 * (1 - bad / max(total, 1)) for n, (total, bad) in moves.items()
+    }
     return out
 
 
@@ -187,4 +221,12 @@ def save_results(results: list[GameResult], path: Path) -> None:
     path.write_text(json.dumps([asdict(r) for r in results], indent=1))
 
 
-__all__ = ["GameResult", "play_game", "run_arena", "schedule", "summarise", "save_results", "from_vertex"]
+__all__ = [
+    "GameResult",
+    "play_game",
+    "run_arena",
+    "schedule",
+    "summarise",
+    "save_results",
+    "from_vertex",
+]

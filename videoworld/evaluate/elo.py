@@ -73,7 +73,12 @@ def fit_elo(
         for idx, sign in ((a_idx, 1.0), (b_idx, -1.0)):
             m = idx >= 0
             np.add.at(grad, idx[m], sign * resid[m])
-        for i_arr, j_arr, sign in ((a_idx, a_idx, 1), (b_idx, b_idx, 1), (a_idx, b_idx, -1), (b_idx, a_idx, -1)):
+        for i_arr, j_arr, sign in (
+            (a_idx, a_idx, 1),
+            (b_idx, b_idx, 1),
+            (a_idx, b_idx, -1),
+            (b_idx, a_idx, -1),
+        ):
             m = (i_arr >= 0) & (j_arr >= 0)
             np.add.at(hess, (i_arr[m], j_arr[m]), sign * w[m])
         grad -= prior_prec * t

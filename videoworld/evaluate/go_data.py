@@ -52,11 +52,24 @@ class GoEvalData(ShardDataModule):
     label_free = False
     make_target = "make data"
 
-    def __init__(self, data_dir: Path = Path("data/go"), batch_size: int = 32, num_workers: int = 0,
-                 max_positions: int | None = None, arena_games: int = 0, games_per_batch: int = 8,
-                 first_seed: int = 1000, test_split: str = "test") -> None:
-        super().__init__(data_dir=data_dir, batch_size=batch_size, num_workers=num_workers,
-                         shuffle_buffer=0, test_split=test_split)
+    def __init__(
+        self,
+        data_dir: Path = Path("data/go"),
+        batch_size: int = 32,
+        num_workers: int = 0,
+        max_positions: int | None = None,
+        arena_games: int = 0,
+        games_per_batch: int = 8,
+        first_seed: int = 1000,
+        test_split: str = "test",
+    ) -> None:
+        super().__init__(
+            data_dir=data_dir,
+            batch_size=batch_size,
+            num_workers=num_workers,
+            shuffle_buffer=0,
+            test_split=test_split,
+        )
         self.max_positions, self.arena_games = max_positions, arena_games
         self.games_per_batch, self.first_seed = games_per_batch, first_seed
 
@@ -68,12 +81,19 @@ class GoEvalData(ShardDataModule):
         ds = self.dataset(self.hparams.test_split, train=False)
         if self.max_positions:
             ds.append(wds.slice(self.max_positions))
-        return DataLoader(ds, batch_size=self.hparams.batch_size, collate_fn=_collate_positions,
-                          num_workers=self.hparams.num_workers)
+        return DataLoader(
+            ds,
+            batch_size=self.hparams.batch_size,
+            collate_fn=_collate_positions,
+            num_workers=self.hparams.num_workers,
+        )
 
     def seeds_loader(self):
-        return DataLoader(_Seeds(self.arena_games, self.first_seed), batch_size=self.games_per_batch,
-                          collate_fn=lambda seeds: np.asarray(seeds).tolist())
+        return DataLoader(
+            _Seeds(self.arena_games, self.first_seed),
+            batch_size=self.games_per_batch,
+            collate_fn=lambda seeds: np.asarray(seeds).tolist(),
+        )
 
     def test_dataloader(self):
         loaders = [self.positions_loader()]

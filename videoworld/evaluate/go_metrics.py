@@ -27,8 +27,10 @@ def board_of(meta: dict) -> Board:
         board.play(common.move_from_vertex(vertex.lower(), board.size), colour)
         colour = "w" if colour == "b" else "b"
     if board.to_move != meta["to_move"]:
-        raise ValueError(f"position {meta.get('game_id')}/{meta.get('ply')}: history implies "
-                         f"{board.to_move} to move, meta says {meta['to_move']}")
+        raise ValueError(
+            f"position {meta.get('game_id')}/{meta.get('ply')}: history implies "
+            f"{board.to_move} to move, meta says {meta['to_move']}"
+        )
     return board
 
 
@@ -59,5 +61,9 @@ class MoveScores:
 
     def as_dict(self) -> dict[str, float]:
         n = max(self.n, 1)
-        return {"positions": self.n, "legal_pct": 100 * self.legal / n,
-                "best_action_acc_pct": 100 * self.best / n, "action_value_pct": 100 * self.value / n}
+        return {
+            "positions": self.n,
+            "legal_pct": 100 * self.legal / n,
+            "best_action_acc_pct": 100 * self.best / n,
+            "action_value_pct": 100 * self.value / n,
+        }

@@ -51,15 +51,26 @@ class GoEvalModule(L.LightningModule):
         report: where the markdown report goes (JSON and PNGs beside it).
     """
 
-    def __init__(self, ar_ckpt: Path = Path("runs/go/ar/checkpoints/best.ckpt"),
-                 video_only_ckpt: Path | None = Path("runs/go/ar_video_only/checkpoints/best.ckpt"),
-                 idm_ckpt: Path | None = Path("runs/go/idm/checkpoints/best.ckpt"),
-                 mover: str = "idm", max_retries: int = 8,
-                 opponents: list[str] = ["random", "gnugo-l1", "gnugo-l5", "gnugo-l10"],  # noqa: B006
-                 ladder: list[list[str]] = [["random", "gnugo-l1"], ["gnugo-l1", "gnugo-l10"],  # noqa: B006
-                                            ["gnugo-l5", "gnugo-l10"]],
-                 arena_workers: int = 2, max_moves: int = 250, referee: bool = True,
-                 report: Path = Path("runs/go/report.md"), strip_size: int = 8, seed: int = 0) -> None:
+    def __init__(
+        self,
+        ar_ckpt: Path = Path("runs/go/ar/checkpoints/best.ckpt"),
+        video_only_ckpt: Path | None = Path("runs/go/ar_video_only/checkpoints/best.ckpt"),
+        idm_ckpt: Path | None = Path("runs/go/idm/checkpoints/best.ckpt"),
+        mover: str = "idm",
+        max_retries: int = 8,
+        opponents: tuple[str, ...] = ("random", "gnugo-l1", "gnugo-l5", "gnugo-l10"),
+        ladder: tuple[tuple[str, str], ...] = (
+            ("random", "gnugo-l1"),
+            ("gnugo-l1", "gnugo-l10"),
+            ("gnugo-l5", "gnugo-l10"),
+        ),
+        arena_workers: int = 2,
+        max_moves: int = 250,
+        referee: bool = True,
+        report: Path = Path("runs/go/report.md"),
+        strip_size: int = 8,
+        seed: int = 0,
+    ) -> None:
         super().__init__()
         self.save_hyperparameters()
         for name in [*opponents, *(p for pair in ladder for p in pair)]:
@@ -74,11 +85,20 @@ class GoEvalModule(L.LightningModule):
     # ------------------------------------------------------------------ setup
     def agent_specs(self) -> dict[str, dict[str, Any]]:
         hp = self.hparams
-        specs = {"videoworld": {"kind": "videoworld", "ar_ckpt": str(hp.ar_ckpt), "mover": hp.mover,
-                                "idm_ckpt": str(hp.idm_ckpt) if hp.idm_ckpt else None,
-                                "max_retries": hp.max_retries, "name": "videoworld"}}
+        specs = {
+            "videoworld": {
+                "kind": "videoworld",
+                "ar_ckpt": str(hp.ar_ckpt),
+                "mover": hp.mover,
+                "idm_ckpt": str(hp.idm_ckpt) if hp.idm_ckpt else None,
+                "max_retries": hp.max_retries,
+                "name": "videoworld",
+            }
+        }
         if hp.video_only_ckpt:
-            specs["video-only"] = dict(specs["videoworld"], ar_ckpt=str(hp.video_only_ckpt), name="video-only")
+            specs["video-only"] = dict(
+                specs["videoworld"], ar_ckpt=str(hp.video_only_ckpt), name="video-only"
+            )
         return specs
 
     def setup(self, stage: str) -> None:
@@ -89,8 +109,12 @@ class GoEvalModule(L.LightningModule):
         idm = load_idm(_require(hp.idm_ckpt, "make idm", "IDM")) if hp.mover == "idm" else None
         for name, spec in self.agent_specs().items():
             target = "make ar" if name == "videoworld" else "make ar_video_only"
-            ar = ARModule.load_from_checkpoint(_require(Path(spec["ar_ckpt"]), target, "AR"), map_location="cpu")
-            self.agents[name] = VideoWorldAgent(ar, idm, mover=hp.mover, max_retries=hp.max_retries, seed=hp.seed)
+            ar = ARModule.load_from_checkpoint(
+                _require(Path(spec["ar_ckpt"]), target, "AR"), map_location="cpu"
+            )
+            self.agents[name] = VideoWorldAgent(
+                ar, idm, mover=hp.mover, max_retries=hp.max_retries, seed=hp.seed
+            )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
 
@@ -116,7 +140,11 @@ class GoEvalModule(L.LightningModule):
             self.scores["random"].add(board, self._random.genmove(board), meta["oracle"])
 
     def pairings(self) -> list[tuple[dict, dict]]:
-        pairs = [(spec, OPPONENTS[o]) for spec in self.agent_specs().values() for o in self.hparams.opponents]
+        pairs = [
+            (spec, OPPONENTS[o])
+            for spec in self.agent_specs().values()
+            for o in self.hparams.opponents
+        ]
         pairs += [(OPPONENTS[a], OPPONENTS[b]) for a, b in self.hparams.ladder]
         return pairs
 
@@ -131,9 +159,18 @@ class GoEvalModule(L.LightningModule):
             b = dict(b, seed=seed) if b.get("kind") in ("gtp", "random") else b
             a = dict(a, seed=seed + 1) if a.get("kind") in ("gtp", "random") else a
             black, white = (a, b) if (i // len(pairs)) % 2 == 0 else (b, a)
-            jobs.append(dict(black=black, white=white, game_id=seed, max_moves=hp.max_moves,
-                             referee=None if not hp.referee else "gnugo --mode gtp --level 1 --chinese-rules",
-                             sgf_dir=sgf_dir))
+            jobs.append(
+                dict(
+                    black=black,
+                    white=white,
+                    game_id=seed,
+                    max_moves=hp.max_moves,
+                    referee=None
+                    if not hp.referee
+                    else "gnugo --mode gtp --level 1 --chinese-rules",
+                    sgf_dir=sgf_dir,
+                )
+            )
         self.games.extend(run_arena(jobs, workers=hp.arena_workers, progress=False))
 
     # ------------------------------------------------------------------ results

@@ -22,9 +22,22 @@ from videoworld.evaluate.players import Player, from_vertex, make_player, to_ver
 from videoworld.go.board import Board, IllegalMove
 
 COMMANDS = (
-    "protocol_version", "name", "version", "known_command", "list_commands", "boardsize",
-    "clear_board", "komi", "play", "genmove", "reg_genmove", "undo", "showboard", "final_score",
-    "quit", "videoworld-stats",
+    "protocol_version",
+    "name",
+    "version",
+    "known_command",
+    "list_commands",
+    "boardsize",
+    "clear_board",
+    "komi",
+    "play",
+    "genmove",
+    "reg_genmove",
+    "undo",
+    "showboard",
+    "final_score",
+    "quit",
+    "videoworld-stats",
 )
 
 
@@ -44,8 +57,13 @@ def parse_colour(word: str) -> str:
 class GTPServer:
     """Dispatches GTP commands to a :class:`Board` and a :class:`Player`."""
 
-    def __init__(self, player: Player, size: int = 9, komi: float = 7.5,
-                 log: Callable[[str], None] | None = None) -> None:
+    def __init__(
+        self,
+        player: Player,
+        size: int = 9,
+        komi: float = 7.5,
+        log: Callable[[str], None] | None = None,
+    ) -> None:
         self.player = player
         self.size, self.komi = size, komi
         self.board = Board(size, komi=komi)
@@ -162,7 +180,9 @@ class GTPServer:
         move = self.player.genmove(board)
         self.genmoves += 1
         # players that retry internally report whether their first proposal was illegal
-        first_try_illegal = bool((getattr(self.player, "last_stats", None) or {}).get("first_try_illegal"))
+        first_try_illegal = bool(
+            (getattr(self.player, "last_stats", None) or {}).get("first_try_illegal")
+        )
         if move not in ("resign", None) and not board.is_legal(move):
             self.log(f"player proposed illegal {to_vertex(move)}: passing")
             first_try_illegal, move = True, None
@@ -228,10 +248,17 @@ def build_player(args: argparse.Namespace) -> Player:
 
 def main(argv: list[str] | None = None, prog: str = "videoworld gtp") -> int:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
-    parser.add_argument("--player", choices=("videoworld", "random", "gnugo"), default="videoworld",
-                        help="who chooses the moves (default: the trained VideoWorld agent)")
-    parser.add_argument("--config", default=None, help="eval config naming the checkpoints "
-                        "(default configs/eval.yaml)")
+    parser.add_argument(
+        "--player",
+        choices=("videoworld", "random", "gnugo"),
+        default="videoworld",
+        help="who chooses the moves (default: the trained VideoWorld agent)",
+    )
+    parser.add_argument(
+        "--config",
+        default=None,
+        help="eval config naming the checkpoints (default configs/eval.yaml)",
+    )
     parser.add_argument("--ar-ckpt", dest="ar_ckpt", default=None, help="AR checkpoint")
     parser.add_argument("--idm-ckpt", dest="idm_ckpt", default=None, help="IDM checkpoint")
     parser.add_argument("--level", type=int, default=1, help="GNU Go level for --player gnugo")

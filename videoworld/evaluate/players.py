@@ -78,8 +78,14 @@ class RandomPlayer:
 class GTPPlayer:
     """An external engine over GTP; its own moves are played by ``genmove``, others by ``play``."""
 
-    def __init__(self, command: str = DEFAULT_GNUGO, level: int = 1, seed: int = 0,
-                 name: str | None = None, timeout: float = 60.0) -> None:
+    def __init__(
+        self,
+        command: str = DEFAULT_GNUGO,
+        level: int = 1,
+        seed: int = 0,
+        name: str | None = None,
+        timeout: float = 60.0,
+    ) -> None:
         self.engine = GTPEngine(command, level=level, seed=seed, timeout=timeout)
         self.name = name or (f"gnugo-l{level}" if "gnugo" in command else command.split()[0])
         self.size = 9

@@ -39,8 +39,16 @@ def go_table(results: dict) -> list[str]:
     legal_play = arena.get("legal_first_try_pct", {})
     names = list(dict.fromkeys([*offline, *elo]))
     opponents = sorted({k.split(" vs ")[1] for k in pairs})
-    head = ["Agent", "Input", "Legal % (offline)", "Legal % (games)", "Action-Value %",
-            "Best-Action Acc %", "Elo (95% CI)", *[f"wins vs {o}" for o in opponents]]
+    head = [
+        "Agent",
+        "Input",
+        "Legal % (offline)",
+        "Legal % (games)",
+        "Action-Value %",
+        "Best-Action Acc %",
+        "Elo (95% CI)",
+        *[f"wins vs {o}" for o in opponents],
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name in names:
         off = offline.get(name, {})
@@ -49,10 +57,21 @@ def go_table(results: dict) -> list[str]:
         wins = []
         for o in opponents:
             rec = pairs.get(f"{name} vs {o}")
-            wins.append("" if rec is None or o == name else f"{100 * rec['win_rate']:.0f}% of {rec['games']}")
-        row = [name, INPUTS.get(name, "state"), _fmt(off.get("legal_pct")),
-               _fmt(legal_play.get(name)), _fmt(off.get("action_value_pct")),
-               _fmt(off.get("best_action_acc_pct")), elo_s, *wins]
+            wins.append(
+                ""
+                if rec is None or o == name
+                else f"{100 * rec['win_rate']:.0f}% of {rec['games']}"
+            )
+        row = [
+            name,
+            INPUTS.get(name, "state"),
+            _fmt(off.get("legal_pct")),
+            _fmt(legal_play.get(name)),
+            _fmt(off.get("action_value_pct")),
+            _fmt(off.get("best_action_acc_pct")),
+            elo_s,
+            *wins,
+        ]
         lines.append("| " + " | ".join(row) + " |")
     return lines
 
@@ -73,7 +92,9 @@ def _bar_chart(results: dict, path: Path) -> None:
     if elo:
         en = list(elo)
         vals = np.array([elo[n]["elo"] for n in en])
-        err = np.array([[elo[n]["elo"] - elo[n]["lo"] for n in en], [elo[n]["hi"] - elo[n]["elo"] for n in en]])
+        err = np.array(
+            [[elo[n]["elo"] - elo[n]["lo"] for n in en], [elo[n]["hi"] - elo[n]["elo"] for n in en]]
+        )
         axes[1].errorbar(en, vals, yerr=err, fmt="o", capsize=4)
         axes[1].set_ylabel("Elo (GNU Go level 10 = anchor)")
         axes[1].tick_params(axis="x", rotation=30)
@@ -122,8 +143,14 @@ def write_go_report(results: dict, strip: list[torch.Tensor], path: Path) -> Pat
         "",
     ]
     if has_strip:
-        lines += ["## Generated next frames", "", "Rows: the board x_t, the real x_{t+1}, the "
-                  "frame VideoWorld generated.", "", "![strip](report_strip.png)", ""]
+        lines += [
+            "## Generated next frames",
+            "",
+            "Rows: the board x_t, the real x_{t+1}, the frame VideoWorld generated.",
+            "",
+            "![strip](report_strip.png)",
+            "",
+        ]
     lines += [
         "## The paper's numbers (Table 1) beside ours",
         "",

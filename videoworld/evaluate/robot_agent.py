@@ -34,7 +34,9 @@ class ExpertAgent:
 
     name = "expert"
 
-    def reset(self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]) -> None:
+    def reset(
+        self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]
+    ) -> None:
         from videoworld.envs.expert import ScriptedExpert
 
         self.experts = [ScriptedExpert(env, seed) for env, seed in zip(envs, seeds)]
@@ -51,7 +53,9 @@ class HistoryAgent:
     def __init__(self, tokenizer, steps: int) -> None:
         self.tokenizer, self.steps = tokenizer, steps
 
-    def reset(self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]) -> None:
+    def reset(
+        self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]
+    ) -> None:
         self.instructions = list(instructions)
         self.tokens: torch.Tensor | None = None  # [B, k, h, w] of all envs
         self.codes: torch.Tensor | None = None  # [B, k-1, H] generated codes of earlier steps
@@ -66,7 +70,9 @@ class HistoryAgent:
         else:
             full = self.tokens[:, -1].clone()
         full[list(active)] = ids
-        self.tokens = full[:, None] if self.tokens is None else torch.cat([self.tokens, full[:, None]], 1)
+        self.tokens = (
+            full[:, None] if self.tokens is None else torch.cat([self.tokens, full[:, None]], 1)
+        )
         self.tokens = self.tokens[:, -self.steps :]
         return self.tokens[list(active)], frames
 
@@ -86,16 +92,29 @@ class VideoWorldAgent(HistoryAgent):
         tokenizer: the frozen tokenizer (default: the AR's own ``tokenizer_ckpt``).
     """
 
-    def __init__(self, ar, idm, ldm=None, name: str = "videoworld", temperature: float = 0.0, top_k: int = 0,
-                 seed: int = 0, tokenizer=None) -> None:
+    def __init__(
+        self,
+        ar,
+        idm,
+        ldm=None,
+        name: str = "videoworld",
+        temperature: float = 0.0,
+        top_k: int = 0,
+        seed: int = 0,
+        tokenizer=None,
+    ) -> None:
         tokenizer = tokenizer if tokenizer is not None else ar.tokenizer
         if tokenizer is None:
-            raise ValueError(f"agent {name!r}: no tokenizer to encode/decode frames: set the eval's tokenizer_ckpt")
+            raise ValueError(
+                f"agent {name!r}: no tokenizer to encode/decode frames: set the eval's tokenizer_ckpt"
+            )
         super().__init__(tokenizer, ar.cfg.steps)
         self.ar, self.idm, self.ldm, self.name = ar.eval(), idm.eval(), ldm, name
         self.with_codes = ar.layout.with_codes
         if not self.with_codes and ldm is None:
-            raise ValueError(f"agent {name!r}: the AR has no codes, so the IDM needs the LDM: set ldm_ckpt")
+            raise ValueError(
+                f"agent {name!r}: the AR has no codes, so the IDM needs the LDM: set ldm_ckpt"
+            )
         self.temperature, self.top_k = temperature, top_k
         self.generator = torch.Generator().manual_seed(seed)
         self.last_pred: torch.Tensor | None = None  # generated next frames [b, 3, S, S] (videos)
@@ -111,26 +130,46 @@ class VideoWorldAgent(HistoryAgent):
         past = None
         if self.with_codes and k > 1:
             past = self.codes[list(active)][:, -(k - 1) :]
-        out = self.ar.generate_step(hist, past, self.instr(active), self.temperature, self.top_k,
-                                    self.generator if self.temperature > 0 else None)
+        out = self.ar.generate_step(
+            hist,
+            past,
+            self.instr(active),
+            self.temperature,
+            self.top_k,
+            self.generator if self.temperature > 0 else None,
+        )
         h, w = self.ar.cfg.grid
-        nxt = self.tokenizer.decode(rearrange(out["next_tokens"], "b (h w) -> b h w", h=h, w=w)).float().clamp(0, 1)
+        nxt = (
+            self.tokenizer.decode(rearrange(out["next_tokens"], "b (h w) -> b h w", h=h, w=w))
+            .float()
+            .clamp(0, 1)
+        )
         self.last_pred = nxt.cpu()
         if self.with_codes:
             codes = out["codes"].cpu()
         else:
             pred_u8 = (nxt * 255).round().byte().cpu()
-            clip = torch.cat([frames[:, None], repeat(pred_u8, "b c y x -> b t c y x", t=self.H)], 1)
+            clip = torch.cat(
+                [frames[:, None], repeat(pred_u8, "b c y x -> b t c y x", t=self.H)], 1
+            )
             codes = self.ldm.codes(clip).cpu()
         self._push_codes(codes, active)
-        action = self.idm.predict_action(nxt.to(self.idm.device), codes.to(self.idm.device), frames.to(self.idm.device))
+        action = self.idm.predict_action(
+            nxt.to(self.idm.device), codes.to(self.idm.device), frames.to(self.idm.device)
+        )
         return action.cpu().numpy()
 
     def _push_codes(self, codes: torch.Tensor, active: Sequence[int]) -> None:
         b = len(self.instructions)
-        full = codes.new_zeros((b, codes.shape[1])) if self.codes is None else self.codes[:, -1].clone()
+        full = (
+            codes.new_zeros((b, codes.shape[1]))
+            if self.codes is None
+            else self.codes[:, -1].clone()
+        )
         full[list(active)] = codes
-        self.codes = full[:, None] if self.codes is None else torch.cat([self.codes, full[:, None]], 1)
+        self.codes = (
+            full[:, None] if self.codes is None else torch.cat([self.codes, full[:, None]], 1)
+        )
         self.codes = self.codes[:, -self.steps :]
 
 

@@ -28,7 +28,9 @@ def training_seeds(data_dir: Path, splits: tuple[str, ...] = ("train", "val")) -
     seeds: set[int] = set()
     for split in splits:
         for shard in list_shards(data_dir / "episodes" / split):
-            for s in tarfile_samples([{"url": str(shard)}], select_files=lambda f: f.endswith("meta.json")):
+            for s in tarfile_samples(
+                [{"url": str(shard)}], select_files=lambda f: f.endswith("meta.json")
+            ):
                 seeds.add(int(json.loads(s["meta.json"])["seed"]))
     return seeds
 
@@ -49,15 +51,24 @@ class RobotEvalData(L.LightningDataModule):
         check_seeds: refuse seeds that reset a recorded episode (needs the episodes shards).
     """
 
-    def __init__(self, data_dir: Path = Path("data/robot"), tasks: list[str] | None = None,
-                 rollouts_per_task: int = 10, rollouts_per_group: int | None = None, rollouts_per_batch: int = 4,
-                 instruction_splits: list[str] = ["train", "heldout"],  # noqa: B006
-                 first_seed: int = 100_000_000, check_seeds: bool = True) -> None:
+    def __init__(
+        self,
+        data_dir: Path = Path("data/robot"),
+        tasks: list[str] | None = None,
+        rollouts_per_task: int = 10,
+        rollouts_per_group: int | None = None,
+        rollouts_per_batch: int = 4,
+        instruction_splits: list[str] = ["train", "heldout"],  # noqa: B006
+        first_seed: int = 100_000_000,
+        check_seeds: bool = True,
+    ) -> None:
         super().__init__()
         self.save_hyperparameters()
         bad = [s for s in instruction_splits if s not in SPLITS]
         if bad or not instruction_splits:
-            raise ValueError(f"instruction_splits {instruction_splits}: use a non-empty subset of {SPLITS}")
+            raise ValueError(
+                f"instruction_splits {instruction_splits}: use a non-empty subset of {SPLITS}"
+            )
         from videoworld.envs.tasks import TASK_NAMES
 
         unknown = [t for t in tasks or [] if t not in TASK_NAMES]
@@ -75,15 +86,23 @@ class RobotEvalData(L.LightningDataModule):
             if hp.rollouts_per_group:
                 n = -(-hp.rollouts_per_group // len(tasks_in_group(get_task(task).group)))
             for i in range(n):
-                out.append({"task": task, "group": get_task(task).group, "seed": hp.first_seed + 100_000 * ti + i,
-                            "instruction_split": hp.instruction_splits[i % len(hp.instruction_splits)],
-                            "index": i})
+                out.append(
+                    {
+                        "task": task,
+                        "group": get_task(task).group,
+                        "seed": hp.first_seed + 100_000 * ti + i,
+                        "instruction_split": hp.instruction_splits[i % len(hp.instruction_splits)],
+                        "index": i,
+                    }
+                )
         if hp.check_seeds:
             used = training_seeds(Path(hp.data_dir))
             clash = sorted({j["seed"] for j in out} & used)
             if clash:
-                raise ValueError(f"evaluation seeds {clash[:5]} reset recorded training/val episodes: "
-                                 f"raise data.init_args.first_seed (now {hp.first_seed})")
+                raise ValueError(
+                    f"evaluation seeds {clash[:5]} reset recorded training/val episodes: "
+                    f"raise data.init_args.first_seed (now {hp.first_seed})"
+                )
         return out
 
     def test_dataloader(self):

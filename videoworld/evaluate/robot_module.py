@@ -33,7 +33,10 @@ def summarise(rollouts: list[dict]) -> dict[str, Any]:
     phrasings) and ``groups_by_split``, each ``{name: {"success": rate, "n": count}}``."""
 
     def rate(rs: list[dict]) -> dict:
-        return {"success": float(np.mean([r["success"] for r in rs])) if rs else float("nan"), "n": len(rs)}
+        return {
+            "success": float(np.mean([r["success"] for r in rs])) if rs else float("nan"),
+            "n": len(rs),
+        }
 
     out: dict[str, Any] = {}
     by_agent: dict[str, list[dict]] = defaultdict(list)
@@ -41,13 +44,20 @@ def summarise(rollouts: list[dict]) -> dict[str, Any]:
         by_agent[r["agent"]].append(r)
     for agent, rs in by_agent.items():
         res: dict[str, Any] = {"all": rate(rs)}
-        for field, name in (("task", "tasks"), ("group", "groups"), ("instruction_split", "splits")):
+        for field, name in (
+            ("task", "tasks"),
+            ("group", "groups"),
+            ("instruction_split", "splits"),
+        ):
             keys = sorted({r[field] for r in rs})
             res[name] = {k: rate([r for r in rs if r[field] == k]) for k in keys}
         res["groups_by_split"] = {
-            s: {g: rate([r for r in rs if r["group"] == g and r["instruction_split"] == s])
-                for g in sorted({r["group"] for r in rs})}
-            for s in sorted({r["instruction_split"] for r in rs})}
+            s: {
+                g: rate([r for r in rs if r["group"] == g and r["instruction_split"] == s])
+                for g in sorted({r["group"] for r in rs})
+            }
+            for s in sorted({r["instruction_split"] for r in rs})
+        }
         out[agent] = res
     return out
 
@@ -70,15 +80,23 @@ class RobotEvalModule(L.LightningModule):
         report: the markdown report (PNG chart beside it).
     """
 
-    def __init__(self, agents: list[str] = list(AGENTS),  # noqa: B006
-                 ar_ckpt: Path | None = Path("runs/robot/ar/checkpoints/best.ckpt"),
-                 video_only_ckpt: Path | None = Path("runs/robot/ar_video_only/checkpoints/best.ckpt"),
-                 oracle_ckpt: Path | None = Path("runs/robot/ar_oracle/checkpoints/best.ckpt"),
-                 idm_ckpt: Path | None = Path("runs/robot/idm/checkpoints/best.ckpt"),
-                 ldm_ckpt: Path | None = Path("runs/robot/ldm/checkpoints/best.ckpt"),
-                 tokenizer_ckpt: Path | None = None, max_steps: int = 360, image_size: int = 64,
-                 videos_per_group: int = 1, temperature: float = 0.0, top_k: int = 0,
-                 report: Path = Path("runs/robot/report.md"), seed: int = 0) -> None:
+    def __init__(
+        self,
+        agents: list[str] = list(AGENTS),  # noqa: B006
+        ar_ckpt: Path | None = Path("runs/robot/ar/checkpoints/best.ckpt"),
+        video_only_ckpt: Path | None = Path("runs/robot/ar_video_only/checkpoints/best.ckpt"),
+        oracle_ckpt: Path | None = Path("runs/robot/ar_oracle/checkpoints/best.ckpt"),
+        idm_ckpt: Path | None = Path("runs/robot/idm/checkpoints/best.ckpt"),
+        ldm_ckpt: Path | None = Path("runs/robot/ldm/checkpoints/best.ckpt"),
+        tokenizer_ckpt: Path | None = None,
+        max_steps: int = 360,
+        image_size: int = 64,
+        videos_per_group: int = 1,
+        temperature: float = 0.0,
+        top_k: int = 0,
+        report: Path = Path("runs/robot/report.md"),
+        seed: int = 0,
+    ) -> None:
         super().__init__()
         self.save_hyperparameters()
         bad = [a for a in agents if a not in AGENTS]
@@ -98,37 +116,55 @@ class RobotEvalModule(L.LightningModule):
         from videoworld.ldm.module import LDMModule
 
         hp, names = self.hparams, list(self.hparams.agents)
-        load_ar = lambda p, t: ARModule.load_from_checkpoint(_require(p, t, "AR"), map_location="cpu")  # noqa: E731
-        idm = load_idm(_require(hp.idm_ckpt, "make idm DOMAIN=robot", "IDM")) if {"videoworld", "video-only"} & set(names) else None
+
+        def load_ar(path, target):
+            return ARModule.load_from_checkpoint(_require(path, target, "AR"), map_location="cpu")
+
+        idm = (
+            load_idm(_require(hp.idm_ckpt, "make idm DOMAIN=robot", "IDM"))
+            if {"videoworld", "video-only"} & set(names)
+            else None
+        )
         tokenizer = None
         if hp.tokenizer_ckpt is not None and set(names) - {"expert"}:
-            tokenizer = load_frozen_tokenizer(_require(hp.tokenizer_ckpt, "make tokenizer DOMAIN=robot", "tokenizer"))
+            tokenizer = load_frozen_tokenizer(
+                _require(hp.tokenizer_ckpt, "make tokenizer DOMAIN=robot", "tokenizer")
+            )
         if "videoworld" in names:
             ar = load_ar(hp.ar_ckpt, "make ar DOMAIN=robot")
-            self.agents["videoworld"] = VideoWorldAgent(ar, idm, None, "videoworld", hp.temperature, hp.top_k,
-                                                        hp.seed, tokenizer)
+            self.agents["videoworld"] = VideoWorldAgent(
+                ar, idm, None, "videoworld", hp.temperature, hp.top_k, hp.seed, tokenizer
+            )
             tokenizer = tokenizer or ar.tokenizer
         if "video-only" in names:
-            ldm = LDMModule.load_from_checkpoint(_require(hp.ldm_ckpt, "make ldm DOMAIN=robot", "LDM"),
-                                                 map_location="cpu").eval()
+            ldm = LDMModule.load_from_checkpoint(
+                _require(hp.ldm_ckpt, "make ldm DOMAIN=robot", "LDM"), map_location="cpu"
+            ).eval()
             vo = load_ar(hp.video_only_ckpt, "make ar_video_only DOMAIN=robot")
-            self.agents["video-only"] = VideoWorldAgent(vo, idm, ldm, "video-only", hp.temperature, hp.top_k,
-                                                        hp.seed, tokenizer)
+            self.agents["video-only"] = VideoWorldAgent(
+                vo, idm, ldm, "video-only", hp.temperature, hp.top_k, hp.seed, tokenizer
+            )
         if "oracle" in names:
             if tokenizer is None:
                 raise ValueError("the oracle needs a tokenizer: set model.init_args.tokenizer_ckpt")
-            oracle = OracleModule.load_from_checkpoint(_require(hp.oracle_ckpt, "make ar_oracle DOMAIN=robot", "oracle"),
-                                                       map_location="cpu")
+            oracle = OracleModule.load_from_checkpoint(
+                _require(hp.oracle_ckpt, "make ar_oracle DOMAIN=robot", "oracle"),
+                map_location="cpu",
+            )
             self.agents["oracle"] = OracleAgent(oracle, tokenizer)
         if "expert" in names:
             self.agents["expert"] = ExpertAgent()
-        self.image_size = int(tokenizer.hparams.image_size) if tokenizer is not None else hp.image_size
+        self.image_size = (
+            int(tokenizer.hparams.image_size) if tokenizer is not None else hp.image_size
+        )
 
     def _env(self, i: int):
         from videoworld.envs.tabletop import TabletopEnv
 
         while len(self.envs) <= i:
-            self.envs.append(TabletopEnv(image_size=self.image_size, max_episode_steps=self.hparams.max_steps))
+            self.envs.append(
+                TabletopEnv(image_size=self.image_size, max_episode_steps=self.hparams.max_steps)
+            )
         return self.envs[i]
 
     # ------------------------------------------------------------------ rollouts
@@ -161,7 +197,9 @@ class RobotEvalModule(L.LightningModule):
                 if film[i] is not None:
                     film[i].append(obs[i])
                     if pred is not None:
-                        preds[i].append((pred[row].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8))
+                        preds[i].append(
+                            (pred[row].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+                        )
                 if terminated or truncated or steps[i] >= self.hparams.max_steps:
                     success[i] = bool(info["success"])
                 else:
@@ -169,7 +207,13 @@ class RobotEvalModule(L.LightningModule):
             active = still
         out = []
         for i, job in enumerate(jobs):
-            rec = {"agent": name, **job, "instruction": instructions[i], "success": success[i], "steps": steps[i]}
+            rec = {
+                "agent": name,
+                **job,
+                "instruction": instructions[i],
+                "success": success[i],
+                "steps": steps[i],
+            }
             out.append(rec)
             if film[i] is not None:
                 self._save_video(rec, film[i], preds[i])
@@ -189,7 +233,11 @@ class RobotEvalModule(L.LightningModule):
             preds = [*preds, np.zeros_like(preds[-1])]
             frames = [np.concatenate([f, p], axis=1) for f, p in zip(frames, preds)]
         frames = [np.repeat(np.repeat(f, 2, 0), 2, 1) for f in frames]
-        path = self.run_dir / "videos" / f"{rec['agent']}_{rec['group']}_{rec['task']}_s{rec['seed']}.mp4"
+        path = (
+            self.run_dir
+            / "videos"
+            / f"{rec['agent']}_{rec['group']}_{rec['task']}_s{rec['seed']}.mp4"
+        )
         path.parent.mkdir(parents=True, exist_ok=True)
         write_mp4(path, frames)
 
@@ -199,8 +247,11 @@ class RobotEvalModule(L.LightningModule):
 
     # ------------------------------------------------------------------ results
     def on_test_epoch_end(self) -> None:
-        results = {"summary": summarise(self.rollouts), "rollouts": self.rollouts,
-                   "max_steps": self.hparams.max_steps}
+        results = {
+            "summary": summarise(self.rollouts),
+            "rollouts": self.rollouts,
+            "max_steps": self.hparams.max_steps,
+        }
         for agent, res in results["summary"].items():
             self.log(f"test/{agent}/all", res["all"]["success"])
             for kind in ("groups", "splits"):
@@ -210,7 +261,9 @@ class RobotEvalModule(L.LightningModule):
         (self.run_dir / "eval.json").write_text(json.dumps(results, indent=1))
         from videoworld.evaluate.robot_report import write_robot_report
 
-        write_robot_report(results["summary"], Path(self.hparams.report), videos=self.run_dir / "videos")
+        write_robot_report(
+            results["summary"], Path(self.hparams.report), videos=self.run_dir / "videos"
+        )
         for env in self.envs:
             env.close()
         self.envs = []

@@ -15,10 +15,18 @@ from typing import Any
 from videoworld.envs.tasks import GROUPS
 
 GROUP_TITLES = {"push": "Push", "open_close": "Open/Close", "turn_on_off": "Turn on/off"}
-ROW_TITLES = {"expert": "Scripted expert", "oracle": "Transformer oracle (action labels)",
-              "video-only": "Transformer, video only (no LDM)", "videoworld": "VideoWorld"}
+ROW_TITLES = {
+    "expert": "Scripted expert",
+    "oracle": "Transformer oracle (action labels)",
+    "video-only": "Transformer, video only (no LDM)",
+    "videoworld": "VideoWorld",
+}
 #: Table 2 of the paper (CALVIN success %, Push / Open/Close / Turn on/off)
-PAPER_TABLE2 = {"oracle": (75.4, 95.3, 96.2), "video-only": (17.3, 24.1, 19.2), "videoworld": (56.2, 75.4, 72.1)}
+PAPER_TABLE2 = {
+    "oracle": (75.4, 95.3, 96.2),
+    "video-only": (17.3, 24.1, 19.2),
+    "videoworld": (56.2, 75.4, 72.1),
+}
 
 
 def _pct(cell: dict | None) -> str:
@@ -36,36 +44,63 @@ def _order(summary: dict) -> list[str]:
 
 
 def markdown(summary: dict[str, Any], chart: str | None = None, videos: Path | None = None) -> str:
-    lines = ["# Robot closed loop (paper Sec. 4.3, Table 2)", "",
-             "Success % of single-task rollouts (at most the configured step limit; CALVIN: 360) from "
-             "initial layouts the training data did not use; ours (n = rollouts) | the paper's CALVIN number.",
-             "", "| Agent | " + " | ".join(f"{GROUP_TITLES[g]} ours | paper" for g in GROUPS) + " | All ours |",
-             "|---|" + "---|---|" * len(GROUPS) + "---|"]
+    lines = [
+        "# Robot closed loop (paper Sec. 4.3, Table 2)",
+        "",
+        "Success % of single-task rollouts (at most the configured step limit; CALVIN: 360) from "
+        "initial layouts the training data did not use; ours (n = rollouts) | the paper's CALVIN number.",
+        "",
+        "| Agent | "
+        + " | ".join(f"{GROUP_TITLES[g]} ours | paper" for g in GROUPS)
+        + " | All ours |",
+        "|---|" + "---|---|" * len(GROUPS) + "---|",
+    ]
     for agent in _order(summary):
         res = summary[agent]
         cells = [f"{_pct(res['groups'].get(g))} | {_paper(agent, i)}" for i, g in enumerate(GROUPS)]
-        lines.append(f"| {ROW_TITLES.get(agent, agent)} | " + " | ".join(cells) + f" | {_pct(res['all'])} |")
-    lines += ["", "## By instruction phrasing (training vs held-out)", "",
-              "| Agent | Phrasing | " + " | ".join(GROUP_TITLES[g] for g in GROUPS) + " | All |",
-              "|---|---|" + "---|" * len(GROUPS) + "---|"]
+        lines.append(
+            f"| {ROW_TITLES.get(agent, agent)} | " + " | ".join(cells) + f" | {_pct(res['all'])} |"
+        )
+    lines += [
+        "",
+        "## By instruction phrasing (training vs held-out)",
+        "",
+        "| Agent | Phrasing | " + " | ".join(GROUP_TITLES[g] for g in GROUPS) + " | All |",
+        "|---|---|" + "---|" * len(GROUPS) + "---|",
+    ]
     for agent in _order(summary):
         res = summary[agent]
         for split, groups in res["groups_by_split"].items():
             cells = [_pct(groups.get(g)) for g in GROUPS]
-            lines.append(f"| {ROW_TITLES.get(agent, agent)} | {split} | " + " | ".join(cells)
-                         + f" | {_pct(res['splits'].get(split))} |")
+            lines.append(
+                f"| {ROW_TITLES.get(agent, agent)} | {split} | "
+                + " | ".join(cells)
+                + f" | {_pct(res['splits'].get(split))} |"
+            )
     tasks = sorted({t for res in summary.values() for t in res["tasks"]})
     agents = _order(summary)
-    lines += ["", "## Per task", "", "| Task | " + " | ".join(agents) + " |", "|---|" + "---|" * len(agents)]
+    lines += [
+        "",
+        "## Per task",
+        "",
+        "| Task | " + " | ".join(agents) + " |",
+        "|---|" + "---|" * len(agents),
+    ]
     for t in tasks:
-        lines.append(f"| {t} | " + " | ".join(_pct(summary[a]["tasks"].get(t)) for a in agents) + " |")
+        lines.append(
+            f"| {t} | " + " | ".join(_pct(summary[a]["tasks"].get(t)) for a in agents) + " |"
+        )
     if chart:
         lines += ["", f"![success per group]({chart})"]
     if videos is not None and videos.is_dir():
         names = sorted(p.name for p in videos.glob("*.mp4"))
         if names:
-            lines += ["", f"Rollout videos (mp4v; learned agents: observation | generated next frame) in `{videos}`:",
-                      "", *[f"- {n}" for n in names]]
+            lines += [
+                "",
+                f"Rollout videos (mp4v; learned agents: observation | generated next frame) in `{videos}`:",
+                "",
+                *[f"- {n}" for n in names],
+            ]
     return "\n".join(lines) + "\n"
 
 
@@ -84,8 +119,15 @@ def bar_chart(summary: dict[str, Any], path: Path) -> None:
         xs = [i + (2 * k) * width - 0.4 + width / 2 for i in range(len(GROUPS))]
         bars = ax.bar(xs, ours, width, label=f"{agent} (ours)")
         if agent in PAPER_TABLE2:
-            ax.bar([x + width for x in xs], PAPER_TABLE2[agent], width, color=bars[0].get_facecolor(),
-                   alpha=0.4, hatch="//", label=f"{agent} (paper)")
+            ax.bar(
+                [x + width for x in xs],
+                PAPER_TABLE2[agent],
+                width,
+                color=bars[0].get_facecolor(),
+                alpha=0.4,
+                hatch="//",
+                label=f"{agent} (paper)",
+            )
     ax.set_xticks(range(len(GROUPS)), [GROUP_TITLES[g] for g in GROUPS])
     ax.set_ylabel("success %")
     ax.set_ylim(0, 100)

@@ -12,8 +12,10 @@ from videoworld.cli import run_lightning
 def _run(argv: list[str], default: str, prog: str) -> int:
     argv = list(argv)
     if argv[:1] in (["-h"], ["--help"]):
-        print(f"usage: {prog} [--config FILE] [--section.key value ...]\n\n"
-              f"Runs 'videoworld test --config {default}' (LightningCLI); see 'videoworld test --help'.")
+        print(
+            f"usage: {prog} [--config FILE] [--section.key value ...]\n\n"
+            f"Runs 'videoworld test --config {default}' (LightningCLI); see 'videoworld test --help'."
+        )
         return 0
     if "--config" not in argv:
         argv = ["--config", default, *argv]

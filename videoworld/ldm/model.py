@@ -317,7 +317,11 @@ class LatentDynamicsModel(nn.Module):
         self.H, self.image_size, self.grid = H, image_size, image_size // scale
         self.encoder = Encoder(channels, patch, kt, res_blocks)
         self.qformer = QueryFormer(
-            H, dim, self.grid, heads, change_values=change_values,
+            H,
+            dim,
+            self.grid,
+            heads,
+            change_values=change_values,
             code_gain=code_gain,
             code_batchnorm=code_batchnorm,
         )
