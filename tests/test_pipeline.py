@@ -68,3 +68,23 @@ def test_second_make_all_is_a_noop(smoke_pipeline):
     assert dry.returncode == 0, dry.stderr
     for command in ("videoworld fit", "videoworld predict", "videoworld test", "go_shards"):
         assert command not in dry.stdout, dry.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_videoworld_gtp_engine_plays_gnugo_with_smoke_checkpoints(smoke_pipeline):
+    """`videoworld gtp` with the smoke chain's checkpoints, driven over GTP against GNU Go 1."""
+    import sys
+
+    from videoworld.evaluate.arena import play_game
+
+    runs = smoke_pipeline["runs"]
+    engine = (
+        f"{sys.executable} -m videoworld.cli gtp --config configs/smoke/eval.yaml "
+        f"--ar-ckpt {runs / 'ar/checkpoints/best.ckpt'} "
+        f"--idm-ckpt {runs / 'idm/checkpoints/best.ckpt'}"
+    )
+    ours = {"kind": "gtp", "command": engine, "name": "videoworld-gtp", "timeout": 120.0}
+    result = play_game(ours, {"kind": "gtp", "level": 1, "seed": 0}, referee=None, max_moves=16)
+    assert not result.void, result.reason
+    assert len(result.moves) >= 4 and result.illegal_by is None

@@ -150,20 +150,40 @@ class VideoWorldAgent:
         return None, stats
 
 
+def eval_model_args(config: str | Path | None = None) -> dict[str, Any]:
+    """``model.init_args`` of an eval config (interpolations resolved), default configs/eval.yaml."""
+    from omegaconf import OmegaConf
+
+    path = Path(config or "configs/eval.yaml")
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"eval config {path} not found: pass --config or --ar-ckpt/--idm-ckpt"
+        )
+    cfg = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    return dict(cfg["model"]["init_args"])
+
+
 class VideoWorldPlayer:
     """The agent as an arena / GTP player, built from checkpoint paths (picklable spec)."""
 
     def __init__(
         self,
-        ar_ckpt: str = "runs/go/ar/checkpoints/best.ckpt",
-        idm_ckpt: str | None = "runs/go/idm/checkpoints/best.ckpt",
-        mover: str = "idm",
-        max_retries: int = 8,
+        ar_ckpt: str | None = None,
+        idm_ckpt: str | None = None,
+        mover: str | None = None,
+        max_retries: int | None = None,
         seed: int = 0,
         name: str = "videoworld",
         config: str | None = None,
         threads: int = 1,
     ) -> None:
+        """Unset arguments come from ``config`` (an eval YAML, default ``configs/eval.yaml``:
+        its ``model.init_args``), whose paths follow ``$VW_RUNS`` (the main job's ``runs/go``)."""
+        spec = eval_model_args(config)
+        ar_ckpt = ar_ckpt or spec["ar_ckpt"]
+        idm_ckpt = idm_ckpt or spec.get("idm_ckpt")
+        mover = mover or spec.get("mover", "idm")
+        max_retries = spec.get("max_retries", 8) if max_retries is None else max_retries
         from videoworld.ar.module import ARModule
 
         torch.set_num_threads(threads)
