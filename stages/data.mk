@@ -26,8 +26,8 @@ $(FRAMES): $(GO_GAMES)/manifest.json $(GO_LABELS) data_recipes/go_shards.py | se
 	$(PY) -m data_recipes.go_shards --games $(GO_GAMES) --labels $(GO_LABELS) --out $(DATA)/frames $(GO_DATA_ARGS_$(TIER))
 	$(PY) -m data_recipes.go_stats --data $(DATA)/frames --out $(DATA)/stats
 
-go-games: | setup ## regenerate the shipped GNU Go self-play games (long: ~10 s a game per core)
-	$(PY) -m data_recipes.go_selfplay --out $(GO_GAMES) --games 1000 --levels 8
+go-games: | setup ## regenerate the shipped GNU Go self-play games (~2-10 s a game per core at level 8; resumes)
+	$(PY) -m data_recipes.go_selfplay --out $(GO_GAMES) --games 1000 --levels 8 --seed 0 --random-opening 2
 	$(PY) -m data_recipes.go_label --games $(GO_GAMES) --out $(GO_LABELS)
 else
 $(FRAMES): data_recipes/robot_demos.py | setup

@@ -7,8 +7,13 @@ GNUGO := $(shell command -v gnugo 2>/dev/null || ls /usr/games/gnugo 2>/dev/null
 .PHONY: setup
 setup: $(STAMP) ## create .venv, install torch, the package and GNU Go (idempotent)
 
-$(STAMP): pyproject.toml
-	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+# The venv is a target of its own (pyvenv.cfg: bin/python is a symlink whose mtime is
+# the system interpreter's), so a deleted or broken .venv is rebuilt and reinstalled.
+$(VENV)/pyvenv.cfg:
+	$(PYTHON) -m venv --clear $(VENV)
+
+$(STAMP): pyproject.toml $(VENV)/pyvenv.cfg
+	@test -x $(PY) || $(PYTHON) -m venv --clear $(VENV)
 	@$(PY) -c "import torch" 2>/dev/null || $(VENV)/bin/pip install -q "$(TORCH_SPEC)"
 	$(VENV)/bin/pip install -q -e '.[dev]'
 	@if [ -z "$(GNUGO)" ]; then \
