@@ -148,7 +148,7 @@ def build(
 
     from tqdm import tqdm
 
-    from videoworld.go.splits import split_games
+    from videoworld.go.splits import drop_cross_split_duplicates, split_games
 
     if H < 1:
         raise ValueError(f"H must be >= 1 (frames after the first), got {H}")
@@ -169,6 +169,9 @@ def build(
         label_map = json.loads(lp.read_text())["labels"]
     by_id = {r.game_id: r for r in records}
     splits = split_games(by_id, test_games, val_fraction, seed)
+    splits, dropped = drop_cross_split_duplicates(
+        splits, {g: tuple(r.setup) + tuple(r.moves) for g, r in by_id.items()}
+    )
     if label_map is not None:
         missing = [
             clip_key(g, q)
@@ -247,6 +250,7 @@ def build(
             min_move=min_test_move if split == "test" else min_train_move,
             games_per_shard=games_per_shard,
             num_games=len(splits[split]),
+            dropped_duplicate_games=dropped[split],
             max_games=max_games,
             game_ids=splits[split],
             oracle_labels=str(labels) if split == "test" and label_map is not None else None,

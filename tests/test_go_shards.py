@@ -194,3 +194,18 @@ def _point(vertex: str):
     from sgfmill import common
 
     return common.move_from_vertex(vertex, 9)
+
+
+def test_games_repeating_a_test_game_are_dropped_from_train_and_val(tmp_path):
+    folder = tmp_path / "games"
+    folder.mkdir()
+    seeds = [0, 1, 2, 0, 3, 1, 4, 4]  # game 3 repeats test game 0; game 5 repeats test game 1
+    for i, seed in enumerate(seeds):
+        (folder / f"game_{i:06d}.sgf").write_bytes(to_sgf(random_game(seed, 20)))
+    go_shards.build(
+        folder, tmp_path / "frames", H=H, test_games=2, val_fraction=0.0, labels="none", workers=1
+    )
+    train = read_manifest(tmp_path / "frames" / "train")
+    assert train["game_ids"] == [2, 4, 6, 7]  # 6 and 7 are twins of each other: both kept
+    assert train["dropped_duplicate_games"] == [3, 5]
+    assert read_manifest(tmp_path / "frames" / "test")["dropped_duplicate_games"] == []

@@ -1,6 +1,7 @@
 """Game-level splits and clip positions of Video-GoBench (paper Sec. 3, supplement C).
 
-No game is in two splits. The test split is a fixed, documented subset, the ``test_games`` games
+No game is in two splits, and no game of one split repeats a game of another move for move
+(:func:`drop_cross_split_duplicates`). The test split is a fixed, documented subset, the ``test_games`` games
 with the smallest ids (so its oracle labels can be computed once and shipped); validation is a
 seeded random ``val_fraction`` of the remaining games; the rest is training.
 
@@ -40,6 +41,24 @@ def split_games(
     val = sorted(shuffled[:n_val])
     train = sorted(shuffled[n_val:])
     return {"train": train, "val": val, "test": test}
+
+
+def drop_cross_split_duplicates(
+    splits: dict[str, list[int]], sequence: dict[int, object]
+) -> tuple[dict[str, list[int]], dict[str, list[int]]]:
+    """Remove from val, then train, every game whose ``sequence`` (e.g. its move list) equals a
+    game already in an earlier split (test, then val): GNU Go self-play repeats whole games now
+    and then, and such a twin would put a test game into training. Duplicates inside one split
+    stay. Returns the kept splits and the dropped game ids per split."""
+    seen: set = set()
+    kept: dict[str, list[int]] = {}
+    dropped: dict[str, list[int]] = {}
+    for name in ("test", "val", "train"):
+        ids = splits.get(name, [])
+        kept[name] = [g for g in ids if sequence[g] not in seen]
+        dropped[name] = [g for g in ids if sequence[g] in seen]
+        seen.update(sequence[g] for g in kept[name])
+    return kept, dropped
 
 
 def wanted(to_move: str, colour: str) -> bool:
