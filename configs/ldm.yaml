@@ -1,23 +1,27 @@
 # LDM (supplement Alg. 1), CPU default for `make all` (DOMAIN=go): 64 px clips of 1+H = 6 frames,
 # patch-8 embedding to an 8x8 grid, 64 channels (the code width C), FSQ levels [8,5,5,5] (1000 codes: the AR
-# config's code_vocab). Deviations from Table A.1 for a ~10-minute CPU run: lr 5e-3, betas
-# (0.9, 0.99), batch 16, 100 warm-up steps (the paper: 5.4e-5, (0.5, 0.9), 3e4 warm-up, 1e5
-# steps); fp32 (bf16 autocast is not faster for these 3D convolutions on CPU).
-# Code collapse fix (not in Alg. 1, both causal): code_batchnorm (BatchNorm of z before FSQ,
-# statistics per step h) and change_values (query values/keys of frames 1..h carry their feature
-# difference to frame 0). Measured on the ~1,800 shipped train clips, 89 val clips, 2 loaded cores:
-# without code_batchnorm every step used 1 code up to step 1000 (also with a LayerNorm + learnable
-# gain 3 before FSQ, and lr 2e-3 / 5e-3 / 8e-3): mse_ratio 1.16 vs copying frame 0, next-board 5.6%;
-# with it: step 250 18/9/10/15/9 distinct codes per step h, step 1000 60/50/50/61/59, but the
-# decoder does not use them yet: mse_ratio 1.13, next-board 5.6% (= pass clips): NOT at the bar.
-# ~0.3 CPU-s per training step (model alone), ~0.5 CPU-s per step in `videoworld fit` incl. data.
+# config's code_vocab). Deviations from Table A.1 for a short CPU run: lr 3e-3, betas (0.9, 0.99),
+# batch 16, 100 warm-up steps (the paper: 5.4e-5, (0.5, 0.9), 3e4 warm-up, 1e5 steps); fp32.
+# Deviations from Alg. 1 (all causal; docs/ARCHITECTURE.md "LDM"), found by ablation on 6,000 train
+# / 400 val clips, 1 thread, future-frame MSE / copy-frame-0 MSE ("ratio") and next-board read at
+# step 250 / 1000 (scripts in the session notes of issue 5):
+#   the config of session 1 (broadcast codes, mid residual blocks, no skip)   1.86 / 1.13, 5%
+#   + first_frame_skip + zero-initialised last layer                          1.03, 5%
+#   + value_pe, change_reference previous, decoder PE x codes                 1.02, 5%
+#   decoder fed *oracle* move codes (pixel-read, diagnostic only): with the mid residual blocks
+#   0.98 after 300 steps; without them and with code_map 0.82 after 200; a linear code->image 0.73
+#   + code_map, mid_dilations [] (this decoder), continuous z (no FSQ)       0.68, next-board 66%
+#   the same with FSQ [8,5,5,5] + per-step BatchNorm                         0.97 / 0.90, 5%
+#   + change_only (frame 0 is a "no change" sink: z carries no board)        0.94 / 0.83, 19%  <- this
+#   LayerNorm + gain instead of BatchNorm: 1 code per step; FSQ [4,4,4,4,4]: 0.96 at 750, 5%
+# The FSQ bottleneck is what slows learning (66% without it, 19% with it at the same step).
 seed_everything: 0
 trainer:
   accelerator: cpu
   devices: 1
   precision: 32-true
-  max_steps: 1000
-  val_check_interval: 250
+  max_steps: 3000
+  val_check_interval: 1000
   check_val_every_n_epoch: null
   limit_val_batches: 32
   num_sanity_val_steps: 0
@@ -47,14 +51,19 @@ model:
     levels: [8, 5, 5, 5]
     kt: 3
     res_blocks: 1
-    mid_dilations: [1, 2]
+    mid_dilations: []
     heads: 4
     decoder_pe: true
     temporal_cumsum: true
     change_values: true
     code_batchnorm: true
+    change_reference: previous
+    change_only: true
+    value_pe: true
+    first_frame_skip: true
+    code_map: true
     l1_weight: 0.0
-    lr: 5.0e-3
+    lr: 3.0e-3
     weight_decay: 0.01
     betas: [0.9, 0.99]
     warmup_steps: 100

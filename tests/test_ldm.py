@@ -43,6 +43,9 @@ def tiny_model(H: int = 3, image_size: int = 32, **kw) -> LatentDynamicsModel:
         {"decoder_pe": True},
         {"decoder_pe": True, "change_values": True, "code_gain": 3.0},
         {"decoder_pe": True, "change_values": True, "code_batchnorm": True},
+        {"change_values": True, "code_batchnorm": True, "change_reference": "previous"},
+        {"change_values": True, "value_pe": True, "code_map": True, "first_frame_skip": True},
+        {"change_values": True, "change_reference": "previous", "change_only": True},
     ],
 )
 def test_query_h_never_sees_frames_after_h(kw):
@@ -93,19 +96,42 @@ def test_encoder_features_of_frame_k_ignore_later_frames():
             assert not torch.equal(f2[:, :, k + 1], f[:, :, k + 1])
 
 
-def test_decoder_is_causal_in_time():
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {},
+        {"temporal_cumsum": True, "first_frame_skip": True, "code_map": True, "mid_dilations": ()},
+        {"decoder_pe": True, "decoder_pe_mode": "mul", "temporal_cumsum": True},
+    ],
+)
+def test_decoder_is_causal_in_time(kw):
     """Reconstructed frame k depends on the first frame and codes z^1..z^k only."""
-    model = tiny_model()
+    model = tiny_model(**kw)
     torch.manual_seed(3)
+    for p in model.decoder.parameters():  # zero-initialised layers would hide a leak
+        torch.nn.init.normal_(p, std=0.2)
     first_f = torch.randn(2, 16, 1, 4, 4)
+    first = torch.rand(2, 3, 32, 32) * 2 - 1
     zq = torch.randn(2, model.H, 16)
     with torch.no_grad():
-        rec = model.decode(zq, first_f[:, :, 0])
+        rec = model.decode(zq, first_f[:, :, 0], first)
         for k in range(model.H):
             z2 = zq.clone()
             z2[:, k:] = torch.randn_like(z2[:, k:])  # codes z^{k+1}.. change
-            rec2 = model.decode(z2, first_f[:, :, 0])
+            rec2 = model.decode(z2, first_f[:, :, 0], first)
             assert torch.equal(rec2[:, : k + 1], rec[:, : k + 1])
+            assert not torch.equal(rec2[:, k + 1], rec[:, k + 1]), f"frame {k + 1} ignores z^{k + 1}"
+
+
+def test_first_frame_skip_draws_changes_on_the_first_frame():
+    """At initialisation (zero last layer) every reconstructed frame is the first frame."""
+    model = tiny_model(temporal_cumsum=True, first_frame_skip=True, code_map=True)
+    video = torch.rand(2, 1 + model.H, 3, 32, 32) * 2 - 1
+    with torch.no_grad():
+        recon, _, _ = model(video)
+    torch.testing.assert_close(recon, video[:, :1].expand_as(recon))
+    with pytest.raises(ValueError, match="pass first_frame"):
+        model.decode(torch.zeros(1, model.H, 16), torch.zeros(1, 16, 4, 4))
 
 
 def test_code_ids_in_range_and_round_trip_through_fsq():
@@ -250,3 +276,7 @@ def test_bad_sizes_fail_clearly():
         LatentDynamicsModel(image_size=30, patch=4)
     with pytest.raises(ValueError, match="temporal reach"):
         LatentDynamicsModel(H=9, channels=(32,), mid_dilations=(1,))
+    with pytest.raises(ValueError, match="change_reference"):
+        LatentDynamicsModel(change_values=True, change_reference="last")
+    with pytest.raises(ValueError, match="decoder_pe_mode"):
+        LatentDynamicsModel(decoder_pe=True, decoder_pe_mode="concat")

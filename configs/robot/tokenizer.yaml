@@ -1,10 +1,11 @@
-# Tokenizer (paper Sec. 3.1), robot CPU default: 64 px static-camera frames -> 4x4 tokens of 1000 ids.
+# Tokenizer (paper Sec. 3.1), robot CPU default: 64 px static-camera frames -> 8x8 tokens of 1000 ids.
+# (measurements behind the choice: see the end of this file)
 seed_everything: 0
 trainer:
   accelerator: cpu
   devices: 1
   precision: bf16-mixed
-  max_steps: 1500
+  max_steps: 2500
   val_check_interval: 500
   check_val_every_n_epoch: null
   num_sanity_val_steps: 0
@@ -28,10 +29,10 @@ model:
   class_path: videoworld.tokenizer.module.TokenizerModule
   init_args:
     image_size: 64
-    grid: 4
+    grid: 8
     levels: [8, 5, 5, 5]
     channels: 32
-    channel_mult: [1, 2, 2, 4]
+    channel_mult: [1, 2, 2]
     num_res_blocks: 1
     norm_groups: 8
     recon_loss: l1

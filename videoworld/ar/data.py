@@ -9,7 +9,6 @@ Which Go positions are trained on (Black to move, as the release) is the frames 
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,18 +31,8 @@ class ARData(ShardDataModule):
 
     def __init__(
         self,
-        data_dir: Path = Path("data/go"),
-        batch_size: int = 32,
-        num_workers: int = 0,
-        shuffle_buffer: int = 1000,
-        resampled: bool = False,
-        epoch_samples: int | None = None,
-        train_split: str = "train",
-        val_split: str = "val",
-        test_split: str = "test",
-        predict_split: str = "val",
-        seed: int = 0,
         ldm: str = "codes",
+        **kwargs: Any,
     ) -> None:
         if ldm not in LDM_MODES:
             raise ValueError(f"data ldm={ldm!r} is not known: use one of {LDM_MODES}")
@@ -51,19 +40,7 @@ class ARData(ShardDataModule):
         self.sources = {"tokens": ("tokens.npy",)}
         if ldm == "codes":
             self.sources["codes"] = ("codes.npy",)
-        super().__init__(
-            data_dir=data_dir,
-            batch_size=batch_size,
-            num_workers=num_workers,
-            shuffle_buffer=shuffle_buffer,
-            resampled=resampled,
-            epoch_samples=epoch_samples,
-            train_split=train_split,
-            val_split=val_split,
-            test_split=test_split,
-            predict_split=predict_split,
-            seed=seed,
-        )
+        super().__init__(**kwargs)
 
     def decode(self, sample: dict[str, Any]) -> dict[str, Any]:
         out = {"tokens": torch.from_numpy(sample["tokens.npy"].astype(np.int64))}

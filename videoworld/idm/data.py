@@ -158,36 +158,14 @@ class IDMData(ShardDataModule):
 
     def __init__(
         self,
-        data_dir: Path = Path("data/go"),
-        batch_size: int = 32,
-        num_workers: int = 0,
-        shuffle_buffer: int = 1000,
-        resampled: bool = False,
-        epoch_samples: int | None = None,
-        train_split: str = "train",
-        val_split: str = "val",
-        test_split: str = "test",
-        predict_split: str = "val",
-        seed: int = 0,
         domain: Literal["go", "robot"] = "go",
         label_fraction: float = 1.0,
         label_games: int | None = None,
         label_seed: int | None = None,
         board_size: int = 9,
+        **kwargs: Any,
     ) -> None:
-        super().__init__(
-            data_dir,
-            batch_size,
-            num_workers,
-            shuffle_buffer,
-            resampled,
-            epoch_samples,
-            train_split,
-            val_split,
-            test_split,
-            predict_split,
-            seed,
-        )
+        super().__init__(**kwargs)
         self.domain = domain
         self._subset: dict[str, Any] | None = None
 

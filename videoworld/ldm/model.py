@@ -75,7 +75,7 @@ class FrameNorm(nn.Module):
 class ResBlock(nn.Module):
     """Two causal 3D convolutions with per-frame norm and SiLU, plus the identity."""
 
-    def __init__(self, channels: int, kt: int, dilation: int = 1) -> None:
+    def __init__(self, channels: int, kt: int, dilation: int = 1, zero_init: bool = False) -> None:
         super().__init__()
         self.body = nn.Sequential(
             FrameNorm(channels),
@@ -85,6 +85,9 @@ class ResBlock(nn.Module):
             nn.SiLU(),
             CausalConv3d(channels, channels, (kt, 3, 3), dilation=dilation),
         )
+        if zero_init:  # starts as the identity
+            nn.init.zeros_(self.body[-1].conv.weight)
+            nn.init.zeros_(self.body[-1].conv.bias)
 
     def forward(self, x: Tensor) -> Tensor:
         return x + self.body(x)
@@ -123,8 +126,14 @@ class QueryFormer(nn.Module):
     (Alg. 1 ``ldm_qformer``). features [B, C, 1+H, h', w'] -> z [B, H, C].
 
     ``change_values`` (not in Alg. 1): the values of frames 1..h are their feature difference to
-    frame 0 and their keys get that difference added, so averaging over many positions does not
-    wash out a one-stone change under the common board (still causal: frame 0 <= h).
+    frame 0 (``change_reference: first``) or to the frame before (``previous``: frame k's value
+    is then the change that step k brought) and their keys get that difference added, so
+    averaging over many positions does not wash out a one-stone change under the common board
+    (still causal: frames 0..h only); with ``change_only`` the first frame's values are zero, so
+    frame 0 is a "no change" sink and z carries the change alone, not the board it happened on
+    (the decoder has that board already). ``value_pe`` (not in Alg. 1): the values carry a learned
+    image position embedding too, so the single attention layer can pass on *where* the change
+    is, not only what it looks like.
     ``code_gain`` > 0: LayerNorm on z, times a learnable gain initialised to it, before FSQ."""
 
     def __init__(
@@ -137,12 +146,24 @@ class QueryFormer(nn.Module):
         change_values: bool = False,
         code_gain: float = 0.0,
         code_batchnorm: bool = False,
+        change_reference: str = "first",
+        value_pe: bool = False,
+        change_only: bool = False,
     ) -> None:
         super().__init__()
+        if change_reference not in ("first", "previous"):
+            raise ValueError(
+                f"change_reference must be 'first' or 'previous', got {change_reference!r}"
+            )
         self.H, self.heads, self.change_values = H, heads, change_values
+        self.change_reference = change_reference
+        self.change_only = change_only
         self.queries = nn.Parameter(torch.randn(H, dim) * 0.02)
         self.image_pe = nn.Parameter(torch.randn(grid * grid, dim) * 0.02)
         self.frame_pe = nn.Parameter(torch.randn(1 + H, dim) * 0.02)
+        # one attention layer returns a mix of values: without a position in the values, the
+        # output says what changed but not where
+        self.value_pe = nn.Parameter(torch.randn(grid * grid, dim)) if value_pe else None
         self.norm_q, self.norm_kv = nn.LayerNorm(dim), nn.LayerNorm(dim)
         self.to_q, self.to_k, self.to_v = (nn.Linear(dim, dim) for _ in range(3))
         self.to_out = nn.Linear(dim, dim)
@@ -172,11 +193,15 @@ class QueryFormer(nn.Module):
         h = t - 1
         tokens = self.norm_kv(rearrange(f, "b c t y x -> b t (y x) c"))
         values = tokens
-        if self.change_values:  # frames 1.. carry their difference to frame 0 (still causal)
-            change = tokens[:, 1:] - tokens[:, :1]
-            values = torch.cat([tokens[:, :1], change], dim=1)
+        if self.change_values:  # frames k >= 1 carry their difference to frame 0 or k-1 (causal)
+            ref = tokens[:, :1] if self.change_reference == "first" else tokens[:, :-1]
+            change = tokens[:, 1:] - ref
+            first = torch.zeros_like(tokens[:, :1]) if self.change_only else tokens[:, :1]
+            values = torch.cat([first, change], dim=1)
             tokens = torch.cat([tokens[:, :1], tokens[:, 1:] + change], dim=1)
         key = tokens + self.image_pe[None, None] + self.frame_pe[None, :t, None]
+        if self.value_pe is not None:  # times (1 + pe): even a uniform average keeps the place
+            values = values * (1 + self.value_pe[None, None])
         k = rearrange(self.to_k(key), "b t n (g d) -> b g (t n) d", g=self.heads)
         v = rearrange(self.to_v(values), "b t n (g d) -> b g (t n) d", g=self.heads)
         q = self.to_q(self.norm_q(self.queries[:h]))
@@ -224,12 +249,26 @@ class Decoder(nn.Module):
         grid: int,
         position_embedding: bool,
         temporal_cumsum: bool,
+        pe_mode: str = "add",
+        code_map: bool = False,
+        code_mlp: int = 0,
     ) -> None:
         super().__init__()
+        if pe_mode not in ("add", "mul"):
+            raise ValueError(f"decoder_pe_mode must be 'add' or 'mul', got {pe_mode!r}")
+        self.pe_mode = pe_mode
         top = channels[-1]
+        self.code_map = nn.Linear(top, top * grid * grid) if code_map else None
+        self.code_mlp = (
+            nn.Sequential(nn.Linear(top, code_mlp), nn.GELU(), nn.Linear(code_mlp, top))
+            if code_mlp
+            else None
+        )
         self.patch, self.temporal_cumsum = patch, temporal_cumsum
-        self.pe = nn.Parameter(torch.zeros(top, 1, grid, grid)) if position_embedding else None
-        self.mid = nn.Sequential(*(ResBlock(top, kt, dilation=d) for d in mid_dilations))
+        init = torch.zeros(top, 1, grid, grid) if pe_mode == "add" else torch.randn(top, 1, grid, grid)
+        self.pe = nn.Parameter(init) if position_embedding else None
+        zero = temporal_cumsum  # residual blocks start as the identity (see below)
+        self.mid = nn.Sequential(*(ResBlock(top, kt, d, zero) for d in mid_dilations))
         layers: list[nn.Module] = []
         for c_in, c_out in zip(channels[::-1][:-1], channels[::-1][1:]):
             layers += [
@@ -238,20 +277,31 @@ class Decoder(nn.Module):
                 nn.Upsample(scale_factor=(1, 2, 2), mode="nearest"),
                 CausalConv3d(c_in, c_out, (kt, 3, 3)),
             ]
-            layers += [ResBlock(c_out, kt) for _ in range(res_blocks)]
+            layers += [ResBlock(c_out, kt, zero_init=zero) for _ in range(res_blocks)]
         layers += [
             FrameNorm(channels[0]),
             nn.SiLU(),
             CausalConv3d(channels[0], 3 * patch * patch, (1, 3, 3)),
         ]
         self.up = nn.Sequential(*layers)
+        if temporal_cumsum:  # every frame starts as the first frame's redraw: no change drawn
+            nn.init.zeros_(layers[-1].conv.weight)
+            nn.init.zeros_(layers[-1].conv.bias)
 
     def forward(self, z: Tensor, first_f: Tensor) -> Tensor:
         gh, gw = first_f.shape[-2:]
-        z = repeat(z, "b h c -> b c h y x", y=gh, x=gw)  # repeat_interleave over h' and w'
+        if self.code_mlp is not None:  # a few FSQ dims -> features a linear map can place
+            z = self.code_mlp(z)
+        if self.code_map is not None:  # a learned map per code instead of one vector everywhere
+            z = rearrange(self.code_map(z), "b h (c y x) -> b c h y x", y=gh, x=gw)
+        else:
+            z = repeat(z, "b h c -> b c h y x", y=gh, x=gw)  # repeat_interleave over h' and w'
         x = torch.cat([first_f[:, :, None], z], dim=2)
         if self.pe is not None:
-            x = x + self.pe
+            if self.pe_mode == "add":
+                x = x + self.pe
+            else:  # codes times a position map: a dot product <z^h, pe(y, x)> is one layer away
+                x = torch.cat([x[:, :, :1] + self.pe, x[:, :, 1:] * (1 + self.pe)], dim=2)
         x = self.up(self.mid(x))
         if self.temporal_cumsum:  # frame t = the sum of the outputs at times 0..t (still causal)
             x = x.cumsum(dim=2)
@@ -284,6 +334,22 @@ class LatentDynamicsModel(nn.Module):
             before FSQ (0 = none, z straight into FSQ as in Alg. 1).
         code_batchnorm: BatchNorm of z before FSQ, statistics per step h over the batch (not in
             Alg. 1); in eval mode its running statistics, so each clip's codes are its own.
+        change_reference: ``first`` or ``previous``, the frame that ``change_values`` subtracts.
+        decoder_pe_mode: ``add`` (the embedding is added to the decoder input) or ``mul`` (the
+            broadcast codes are multiplied by ``1 + pe``, so that a code can select a position).
+        code_map: each code goes to the decoder as a learned linear map to a ``[C, h', w']``
+            latent instead of Alg. 1's one vector repeated over ``h' x w'`` (a code can then say
+            where the change is without the convolutions having to learn a position lookup).
+        change_only: with ``change_values``, the first frame's values are zero (see
+            :class:`QueryFormer`).
+        code_mlp: if > 0, the decoder first passes each code through an MLP of this hidden width
+            (FSQ gives a handful of coarse numbers; a linear layer of them cannot point at one of
+            81 places).
+        value_pe: the query former's values carry an image position embedding (see
+            :class:`QueryFormer`).
+        first_frame_skip: add the first frame's pixels to every reconstructed frame (not in
+            Alg. 1, where the decoder redraws frame 0 from its features; the codes stay the only
+            route for the future frames, so the bottleneck is unchanged).
     """
 
     def __init__(
@@ -302,9 +368,17 @@ class LatentDynamicsModel(nn.Module):
         change_values: bool = False,
         code_gain: float = 0.0,
         code_batchnorm: bool = False,
+        change_reference: str = "first",
+        value_pe: bool = False,
+        change_only: bool = False,
+        first_frame_skip: bool = False,
+        decoder_pe_mode: str = "add",
+        code_map: bool = False,
+        code_mlp: int = 0,
     ) -> None:
         super().__init__()
         channels, levels = list(channels), list(levels)
+        self.first_frame_skip = first_frame_skip
         scale = patch * 2 ** (len(channels) - 1)
         if image_size % scale:
             raise ValueError(
@@ -324,6 +398,9 @@ class LatentDynamicsModel(nn.Module):
             change_values=change_values,
             code_gain=code_gain,
             code_batchnorm=code_batchnorm,
+            change_reference=change_reference,
+            value_pe=value_pe,
+            change_only=change_only,
         )
         self.fsq = FSQ(levels=levels, dim=dim)
         self.decoder = Decoder(
@@ -335,9 +412,13 @@ class LatentDynamicsModel(nn.Module):
             self.grid,
             decoder_pe,
             temporal_cumsum,
+            decoder_pe_mode,
+            code_map,
+            code_mlp,
         )
+        # (with first_frame_skip and temporal_cumsum no frame needs the first frame's features)
         reach = 1 + sum(m.time_pad for m in self.decoder.modules() if isinstance(m, CausalConv3d))
-        if reach < 1 + H:
+        if reach < 1 + H and not (first_frame_skip and temporal_cumsum):
             raise ValueError(
                 f"the decoder's temporal reach is {reach} frames < 1+H = {1 + H}: the last "
                 f"frame could not see the first frame's features; add or widen mid_dilations"
@@ -357,9 +438,16 @@ class LatentDynamicsModel(nn.Module):
         zq, ids = self.fsq(z.float())
         return zq, ids.long()
 
-    def decode(self, zq: Tensor, first_f: Tensor) -> Tensor:
-        """zq [B, H, C], first_f [B, C, h', w'] -> reconstruction [B, 1+H, 3, S, S]."""
-        return rearrange(self.decoder(zq.to(first_f.dtype), first_f), "b c t y x -> b t c y x")
+    def decode(self, zq: Tensor, first_f: Tensor, first_frame: Tensor | None = None) -> Tensor:
+        """zq [B, H, C], first_f [B, C, h', w'] -> reconstruction [B, 1+H, 3, S, S]. With
+        ``first_frame_skip`` the first frame's pixels ``first_frame [B, 3, S, S]`` are added to
+        every output frame (the decoder then draws changes only)."""
+        out = rearrange(self.decoder(zq.to(first_f.dtype), first_f), "b c t y x -> b t c y x")
+        if self.first_frame_skip:
+            if first_frame is None:
+                raise ValueError("this LDM has first_frame_skip: pass first_frame to decode()")
+            out = out + first_frame[:, None].to(out.dtype)
+        return out
 
     def ids_to_codes(self, ids: Tensor) -> Tensor:
         """ids [..., H] -> FSQ code vectors [..., H, len(levels)] (in [-1, 1], before project_out)."""
@@ -372,4 +460,4 @@ class LatentDynamicsModel(nn.Module):
     def forward(self, video: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         z, f = self.encode(video)
         zq, ids = self.quantize(z)
-        return self.decode(zq, f[:, :, 0]), zq, ids
+        return self.decode(zq, f[:, :, 0], video[:, 0]), zq, ids

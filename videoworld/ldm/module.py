@@ -51,8 +51,10 @@ class LDMModule(L.LightningModule):
         H: codes per clip (Go default 5, the paper's best; robot 9); must equal the shards' H.
         image_size: frame side in pixels; must equal the shards' image size.
         patch, channels, levels, kt, res_blocks, mid_dilations, heads, decoder_pe, temporal_cumsum,
-            change_values, code_gain, code_batchnorm: the network, see
-            :class:`~videoworld.ldm.model.LatentDynamicsModel`.
+            change_values, code_gain, code_batchnorm, change_reference, change_only, value_pe,
+            first_frame_skip, decoder_pe_mode, code_map, code_mlp: the network, see
+            :class:`~videoworld.ldm.model.LatentDynamicsModel` (all but the first eight are
+            deviations from Alg. 1, off by default; ``docs/ARCHITECTURE.md`` says why).
         l1_weight: weight of an extra L1 term (the release adds L1 + LPIPS + GAN; 0 = the
             paper's MSE only; LPIPS and GAN are not implemented: no downloadable weights here).
         lr, weight_decay, betas: AdamW (Table A.1: 5.4e-5, 0.01, (0.5, 0.9)).
@@ -80,6 +82,13 @@ class LDMModule(L.LightningModule):
         change_values: bool = False,
         code_gain: float = 0.0,
         code_batchnorm: bool = False,
+        change_reference: str = "first",
+        change_only: bool = False,
+        value_pe: bool = False,
+        first_frame_skip: bool = False,
+        decoder_pe_mode: str = "add",
+        code_map: bool = False,
+        code_mlp: int = 0,
         l1_weight: float = 0.0,
         lr: float = 2e-3,
         weight_decay: float = 0.01,
@@ -107,6 +116,13 @@ class LDMModule(L.LightningModule):
             change_values=change_values,
             code_gain=code_gain,
             code_batchnorm=code_batchnorm,
+            change_reference=change_reference,
+            change_only=change_only,
+            value_pe=value_pe,
+            first_frame_skip=first_frame_skip,
+            decoder_pe_mode=decoder_pe_mode,
+            code_map=code_map,
+            code_mlp=code_mlp,
         )
         self._evidence: Evidence | None = None
 
@@ -147,7 +163,7 @@ class LDMModule(L.LightningModule):
         x = to_float(first_frame).to(self.device)[:, None]
         first_f = self.model.encoder(rearrange(x, "b t c y x -> b c t y x"))[:, :, 0]
         zq = self.model.ids_to_z(ids.to(self.device))
-        return to_uint8(self.model.decode(zq, first_f))
+        return to_uint8(self.model.decode(zq, first_f, x[:, 0]))
 
     def _check_frames(self, frames: Tensor) -> None:
         if frames.ndim != 5 or frames.shape[2] != 3 or frames.shape[-1] != self.hparams.image_size:

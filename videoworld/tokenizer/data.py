@@ -16,7 +16,6 @@ pixels alone (no labels).
 from __future__ import annotations
 
 import random
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,33 +60,11 @@ class TokenizerData(ShardDataModule):
 
     def __init__(
         self,
-        data_dir: Path = Path("data/go"),
-        batch_size: int = 16,
-        num_workers: int = 0,
-        shuffle_buffer: int = 1000,
-        resampled: bool = False,
-        epoch_samples: int | None = None,
-        train_split: str = "train",
-        val_split: str = "val",
-        test_split: str = "test",
-        predict_split: str = "val",
-        seed: int = 0,
         frames_per_clip: int | None = None,
         go_symmetry: bool = False,
+        **kwargs: Any,
     ) -> None:
-        super().__init__(
-            data_dir=data_dir,
-            batch_size=batch_size,
-            num_workers=num_workers,
-            shuffle_buffer=shuffle_buffer,
-            resampled=resampled,
-            epoch_samples=epoch_samples,
-            train_split=train_split,
-            val_split=val_split,
-            test_split=test_split,
-            predict_split=predict_split,
-            seed=seed,
-        )
+        super().__init__(**kwargs)
         if frames_per_clip is not None and frames_per_clip < 1:
             raise ValueError(f"frames_per_clip must be >= 1 or null (all), got {frames_per_clip}")
         self.frames_per_clip = frames_per_clip
