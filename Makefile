@@ -30,6 +30,9 @@ export VW_DATA ?= data$(TIER_DIR)
 export VW_RUNS ?= runs$(TIER_DIR)
 DATA := $(VW_DATA)/$(DOMAIN)
 RUNS := $(VW_RUNS)/$(DOMAIN)
+# Go has a test split (positions with oracle labels); the robot is tested in the simulator, from
+# layouts no split holds, so its shards have train and val only
+SPLITS := train val$(if $(filter go,$(DOMAIN)), test)
 
 include stages/setup.mk
 include stages/data.mk

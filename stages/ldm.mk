@@ -3,7 +3,7 @@
 # shards mirroring the frames shards for every split ($(DATA)/codes/<split>/, codes.npy int16 [H]).
 LDM_RUN := $(RUNS)/ldm
 LDM_CKPT_BEST := $(LDM_RUN)/checkpoints/best.ckpt
-CODES := $(foreach split,train val test,$(DATA)/codes/$(split)/manifest.json)
+CODES := $(foreach split,$(SPLITS),$(DATA)/codes/$(split)/manifest.json)
 # the smoke config is sized for the tests' toy clips (32 px, H=2); the smoke tier's Go data is
 # 64 px with H=5 and a board reader, so take H and the image size from the data's manifest there
 LDM_MANIFEST_FIELD = $(shell $(PY) -c "import json; print(json.load(open('$(FRAMES)'))['$(1)'])")

@@ -4,7 +4,7 @@
 TOKENIZER_RUN := $(RUNS)/tokenizer
 TOKENIZER_CKPT := $(TOKENIZER_RUN)/checkpoints/best.ckpt
 TOKENIZER_QUALITY := $(TOKENIZER_RUN)/tokenizer_quality.json
-TOKENS := $(foreach split,train val test,$(DATA)/tokens/$(split)/manifest.json)
+TOKENS := $(foreach split,$(SPLITS),$(DATA)/tokens/$(split)/manifest.json)
 
 .PHONY: tokenizer
 tokenizer: $(TOKENIZER_QUALITY) $(TOKENS) ## fit the frame tokenizer, measure it, export token shards

@@ -120,7 +120,9 @@ def test_decoder_is_causal_in_time(kw):
             z2[:, k:] = torch.randn_like(z2[:, k:])  # codes z^{k+1}.. change
             rec2 = model.decode(z2, first_f[:, :, 0], first)
             assert torch.equal(rec2[:, : k + 1], rec[:, : k + 1])
-            assert not torch.equal(rec2[:, k + 1], rec[:, k + 1]), f"frame {k + 1} ignores z^{k + 1}"
+            assert not torch.equal(rec2[:, k + 1], rec[:, k + 1]), (
+                f"frame {k + 1} ignores z^{k + 1}"
+            )
 
 
 def test_first_frame_skip_draws_changes_on_the_first_frame():

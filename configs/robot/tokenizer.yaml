@@ -54,3 +54,14 @@ data:
     go_symmetry: false
     num_workers: 0
     shuffle_buffer: 1000
+
+# -- why 8x8 tokens of FSQ [8,5,5,5] (1000 ids), 2500 steps -----------------------------------------
+# Robot bar: PSNR >= 28 dB on the val split; usage >= 50% of ids. Measured 2026-12-14 with
+# `make tokenizer DOMAIN=robot` (OMP_NUM_THREADS=1, 2 cores shared with an LDM run), data from
+# `make data DOMAIN=robot` (288 train / 48 val expert episodes, 64 px; val: 4354 frames), L1 loss:
+#  grid  levels (ids)      net (channel_mult)  steps  val PSNR           SSIM   usage
+#  8x8   [8,5,5,5] (1000)  32 x [1,2,2]         1000  27.06 dB (fails)   0.914  95.4%
+#  8x8   [8,5,5,5] (1000)  32 x [1,2,2]         2500  28.63 dB (passes)  0.939  98.8%  <- this
+#        (val PSNR during that run: 25.68 at step 500, 27.53 at 1000, 28.51 at 2000)
+# The first draft's 4x4 grid (the paper's 16 tokens) is what the Go measurements rule out on a CPU
+# budget (configs/tokenizer.yaml). The 2500-step fit took ~27 min wall on the shared cores.

@@ -1,0 +1,139 @@
+"""LDM ablations on Go clips (issue 5; supplement Alg. 1): train :class:`LatentDynamicsModel` with
+some options changed, in memory, and print the evidence figures every ``--every`` steps.
+
+Figures: ``ratio`` = future-frame MSE / copy-frame-0 MSE on the val clips (below 1 beats copying),
+``next_board`` = share of val clips whose reconstructed frame 1 reads (``read_board``) as the
+true frame 1, ``per_h`` the same for every step h, ``usage`` distinct code ids per step. Only
+pixels are read (``frames.png``); no labels.
+
+Run after ``make data``::
+
+    .venv/bin/python benchmarks/ldm_ablation.py --overrides '{"code_map": false}' --steps 1000
+
+``--overrides`` is JSON merged over the model arguments of ``--config`` (default
+``configs/ldm.yaml``); ``--no-fsq`` passes the continuous z to the decoder (an upper bound that
+shows what the FSQ bottleneck costs). One thread by default (``--threads``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+import webdataset as wds
+import yaml
+from einops import rearrange
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from videoworld.data.shards import decode_member, list_shards  # noqa: E402
+from videoworld.go.render import get_renderer  # noqa: E402
+from videoworld.ldm.model import LatentDynamicsModel  # noqa: E402
+
+MODEL_KEYS = set(LatentDynamicsModel.__init__.__code__.co_varnames[1:])
+
+
+def load_clips(split_dir: Path, n: int, frames: int) -> torch.Tensor:
+    """The first ``n`` clips of a frames split as uint8 ``[n, 1+H, 3, S, S]``."""
+    out = []
+    for shard in list_shards(split_dir):
+        for sample in wds.WebDataset(str(shard), shardshuffle=False):
+            tiled = decode_member("frames.png", sample["frames.png"])
+            out.append(rearrange(tiled, "h (t w) c -> t c h w", t=frames))
+            if len(out) == n:
+                return torch.from_numpy(np.stack(out))
+    if not out:
+        raise FileNotFoundError(f"no clips in {split_dir}: run 'make data' first")
+    return torch.from_numpy(np.stack(out))
+
+
+def to_float(u: torch.Tensor) -> torch.Tensor:
+    return u.float() / 127.5 - 1
+
+
+@torch.no_grad()
+def evaluate(model: LatentDynamicsModel, val: torch.Tensor, H: int, size: int) -> dict:
+    reader = get_renderer(size)
+    model.eval()
+    mse, base, ids_all, ok = [], [], [], np.zeros(H)
+    for i in range(0, len(val), 50):
+        u = val[i : i + 50]
+        x = to_float(u)
+        rec, _, ids = model(x)
+        mse.append(F.mse_loss(rec[:, 1:], x[:, 1:]).item())
+        base.append(F.mse_loss(x[:, :1].expand_as(x[:, 1:]), x[:, 1:]).item())
+        rec_u = ((rec.clamp(-1, 1) + 1) * 127.5).round().to(torch.uint8)
+        for h in range(1, H + 1):
+            pred = reader.read_many(rearrange(rec_u[:, h], "b c y x -> b y x c").numpy())
+            true = reader.read_many(rearrange(u[:, h], "b c y x -> b y x c").numpy())
+            ok[h - 1] += (pred == true).all(axis=(1, 2)).sum()
+        ids_all.append(ids)
+    model.train()
+    ids = torch.cat(ids_all)
+    per_h = (ok / len(val)).round(3).tolist()
+    return {
+        "ratio": round(float(np.mean(mse) / np.mean(base)), 4),
+        "next_board": per_h[0],
+        "per_h": per_h,
+        "usage": [len(ids[:, h].unique()) for h in range(H)],
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", type=Path, default=ROOT / "configs/ldm.yaml")
+    p.add_argument("--overrides", default="{}", help="JSON over the model arguments")
+    p.add_argument("--data", type=Path, default=ROOT / "data/go/frames")
+    p.add_argument("--steps", type=int, default=1000)
+    p.add_argument("--every", type=int, default=250)
+    p.add_argument("--lr", type=float, default=None, help="default: the config's")
+    p.add_argument("--batch-size", type=int, default=16)
+    p.add_argument("--train-clips", type=int, default=6000)
+    p.add_argument("--val-clips", type=int, default=400)
+    p.add_argument("--no-fsq", action="store_true")
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    init = yaml.safe_load(args.config.read_text())["model"]["init_args"]
+    init.update(json.loads(args.overrides))
+    lr = args.lr or float(init["lr"])
+    kw = {k: tuple(v) if isinstance(v, list) else v for k, v in init.items() if k in MODEL_KEYS}
+    H, size = kw["H"], kw["image_size"]
+    train = load_clips(args.data / "train", args.train_clips, 1 + H)
+    val = load_clips(args.data / "val", args.val_clips, 1 + H)
+    model = LatentDynamicsModel(**kw)
+    if args.no_fsq:
+        model.quantize = lambda z: (z, torch.zeros(z.shape[:2], dtype=torch.long))
+    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=0.01, betas=(0.9, 0.99))
+
+    def schedule(step: int) -> float:  # 100 warm-up steps, then cosine to 5%
+        cos = 0.5 * (1 + np.cos(np.pi * min(step, args.steps) / args.steps))
+        return min(1.0, (step + 1) / 100) * max(0.05, cos)
+
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, schedule)
+    print(json.dumps({"model": kw, "lr": lr, "train": len(train), "val": len(val)}), flush=True)
+    t0 = time.time()
+    for step in range(1, args.steps + 1):
+        x = to_float(train[torch.randint(0, len(train), (args.batch_size,))])
+        loss = F.mse_loss(model(x)[0], x)
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        opt.step()
+        sched.step()
+        if step % args.every == 0 or step == args.steps:
+            out = {"step": step, "seconds": round(time.time() - t0)}
+            print(json.dumps(out | evaluate(model, val, H, size)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
