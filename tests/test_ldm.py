@@ -101,7 +101,7 @@ def test_encoder_features_of_frame_k_ignore_later_frames():
     [
         {},
         {"temporal_cumsum": True, "first_frame_skip": True, "code_map": True, "mid_dilations": ()},
-        {"decoder_pe": True, "decoder_pe_mode": "mul", "temporal_cumsum": True},
+        {"decoder_pe": True, "temporal_cumsum": True},
     ],
 )
 def test_decoder_is_causal_in_time(kw):
@@ -280,5 +280,3 @@ def test_bad_sizes_fail_clearly():
         LatentDynamicsModel(H=9, channels=(32,), mid_dilations=(1,))
     with pytest.raises(ValueError, match="change_reference"):
         LatentDynamicsModel(change_values=True, change_reference="last")
-    with pytest.raises(ValueError, match="decoder_pe_mode"):
-        LatentDynamicsModel(decoder_pe=True, decoder_pe_mode="concat")

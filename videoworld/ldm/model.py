@@ -43,9 +43,9 @@ class QueryFormer(nn.Module):
     averaging over many positions does not wash out a one-stone change under the common board
     (still causal: frames 0..h only); with ``change_only`` the first frame's values are zero, so
     frame 0 is a "no change" sink and z carries the change alone, not the board it happened on
-    (the decoder has that board already). ``value_pe`` (not in Alg. 1): the values carry a learned
-    image position embedding too, so the single attention layer can pass on *where* the change
-    is, not only what it looks like.
+    (the decoder has that board already). ``value_pe`` (not in Alg. 1): the values are multiplied by
+    ``1 +`` a learned image position embedding, so the single attention layer (even a uniform
+    average) passes on *where* the change is, not only what it looks like.
     ``code_gain`` > 0: LayerNorm on z, times a learnable gain initialised to it, before FSQ."""
 
     def __init__(
@@ -161,26 +161,13 @@ class Decoder(nn.Module):
         grid: int,
         position_embedding: bool,
         temporal_cumsum: bool,
-        pe_mode: str = "add",
         code_map: bool = False,
-        code_mlp: int = 0,
     ) -> None:
         super().__init__()
-        if pe_mode not in ("add", "mul"):
-            raise ValueError(f"decoder_pe_mode must be 'add' or 'mul', got {pe_mode!r}")
-        self.pe_mode = pe_mode
         top = channels[-1]
         self.code_map = nn.Linear(top, top * grid * grid) if code_map else None
-        self.code_mlp = (
-            nn.Sequential(nn.Linear(top, code_mlp), nn.GELU(), nn.Linear(code_mlp, top))
-            if code_mlp
-            else None
-        )
         self.patch, self.temporal_cumsum = patch, temporal_cumsum
-        init = (
-            torch.zeros(top, 1, grid, grid) if pe_mode == "add" else torch.randn(top, 1, grid, grid)
-        )
-        self.pe = nn.Parameter(init) if position_embedding else None
+        self.pe = nn.Parameter(torch.zeros(top, 1, grid, grid)) if position_embedding else None
         zero = temporal_cumsum  # residual blocks start as the identity (see below)
         self.mid = nn.Sequential(*(ResBlock(top, kt, d, zero) for d in mid_dilations))
         layers: list[nn.Module] = []
@@ -204,18 +191,13 @@ class Decoder(nn.Module):
 
     def forward(self, z: Tensor, first_f: Tensor) -> Tensor:
         gh, gw = first_f.shape[-2:]
-        if self.code_mlp is not None:  # a few FSQ dims -> features a linear map can place
-            z = self.code_mlp(z)
         if self.code_map is not None:  # a learned map per code instead of one vector everywhere
             z = rearrange(self.code_map(z), "b h (c y x) -> b c h y x", y=gh, x=gw)
         else:
             z = repeat(z, "b h c -> b c h y x", y=gh, x=gw)  # repeat_interleave over h' and w'
         x = torch.cat([first_f[:, :, None], z], dim=2)
         if self.pe is not None:
-            if self.pe_mode == "add":
-                x = x + self.pe
-            else:  # codes times a position map: a dot product <z^h, pe(y, x)> is one layer away
-                x = torch.cat([x[:, :, :1] + self.pe, x[:, :, 1:] * (1 + self.pe)], dim=2)
+            x = x + self.pe
         x = self.up(self.mid(x))
         if self.temporal_cumsum:  # frame t = the sum of the outputs at times 0..t (still causal)
             x = x.cumsum(dim=2)
@@ -249,17 +231,12 @@ class LatentDynamicsModel(nn.Module):
         code_batchnorm: BatchNorm of z before FSQ, statistics per step h over the batch (not in
             Alg. 1); in eval mode its running statistics, so each clip's codes are its own.
         change_reference: ``first`` or ``previous``, the frame that ``change_values`` subtracts.
-        decoder_pe_mode: ``add`` (the embedding is added to the decoder input) or ``mul`` (the
-            broadcast codes are multiplied by ``1 + pe``, so that a code can select a position).
         code_map: each code goes to the decoder as a learned linear map to a ``[C, h', w']``
             latent instead of Alg. 1's one vector repeated over ``h' x w'`` (a code can then say
             where the change is without the convolutions having to learn a position lookup).
         change_only: with ``change_values``, the first frame's values are zero (see
             :class:`QueryFormer`).
-        code_mlp: if > 0, the decoder first passes each code through an MLP of this hidden width
-            (FSQ gives a handful of coarse numbers; a linear layer of them cannot point at one of
-            81 places).
-        value_pe: the query former's values carry an image position embedding (see
+        value_pe: the query former's values are multiplied by a position embedding (see
             :class:`QueryFormer`).
         first_frame_skip: add the first frame's pixels to every reconstructed frame (not in
             Alg. 1, where the decoder redraws frame 0 from its features; the codes stay the only
@@ -286,9 +263,7 @@ class LatentDynamicsModel(nn.Module):
         value_pe: bool = False,
         change_only: bool = False,
         first_frame_skip: bool = False,
-        decoder_pe_mode: str = "add",
         code_map: bool = False,
-        code_mlp: int = 0,
     ) -> None:
         super().__init__()
         channels, levels = list(channels), list(levels)
@@ -326,9 +301,7 @@ class LatentDynamicsModel(nn.Module):
             self.grid,
             decoder_pe,
             temporal_cumsum,
-            decoder_pe_mode,
             code_map,
-            code_mlp,
         )
         # (with first_frame_skip and temporal_cumsum no frame needs the first frame's features)
         reach = 1 + sum(m.time_pad for m in self.decoder.modules() if isinstance(m, CausalConv3d))
