@@ -5,7 +5,7 @@ eval: $(EVAL_REPORT) ## evaluate DOMAIN's agents and write runs/<domain>/report.
 ALL_TARGETS += eval
 
 ifeq ($(DOMAIN),go)
-$(EVAL_REPORT): $(CFG)/eval.yaml $(AR_CKPT) $(AR_VIDEO_ONLY_CKPT) $(IDM_CKPT) | setup
+$(EVAL_REPORT): $(CFG)/eval.yaml $(AR_CKPT) $(AR_VIDEO_ONLY_CKPT) $(IDM_CKPT) $(LDM_CKPT_BEST) | setup
 	$(VW) test --config $(CFG)/eval.yaml
 else
 $(EVAL_REPORT): $(CFG)/eval.yaml $(AR_CKPT) $(IDM_CKPT) | setup

@@ -14,8 +14,9 @@ model:
   class_path: videoworld.evaluate.go_module.GoEvalModule
   init_args:
     ar_ckpt: "${oc.env:VW_RUNS,runs}/go/ar/checkpoints/best.ckpt"
-    video_only_ckpt: null
+    video_only_ckpt: "${oc.env:VW_RUNS,runs}/go/ar_video_only/checkpoints/best.ckpt"
     idm_ckpt: "${oc.env:VW_RUNS,runs}/go/idm/checkpoints/best.ckpt"
+    ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
     mover: idm
     max_retries: 2
     opponents: [gnugo-l1]

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from einops import repeat
 
 from videoworld.go.board import BLACK, WHITE, Board, Move
 from videoworld.go.render import get_renderer, move_between, read_board
@@ -62,6 +63,19 @@ class AgentConfig:
     stats: dict[str, Any] = field(default_factory=dict)
 
 
+def load_ldm(path: str | Path | None) -> Any:
+    """The frozen LDM: the video-only agent's source of codes for its IDM (its AR generates none;
+    the IDM gets the LDM's codes of the clip ``(x_t, x^_t+1, ..., x^_t+1)``)."""
+    from videoworld.ldm.module import LDMModule
+
+    if not path or not Path(path).is_file():
+        raise FileNotFoundError(
+            f"the video-only agent's IDM needs the LDM's codes, but ldm_ckpt {path!r} does not "
+            "exist: run 'make ldm' (or set model.init_args.ldm_ckpt, or use mover: reader)"
+        )
+    return LDMModule.load_from_checkpoint(path, map_location="cpu").eval()
+
+
 class VideoWorldAgent:
     """Batched move prediction for positions (offline metrics) and single moves (play)."""
 
@@ -74,6 +88,7 @@ class VideoWorldAgent:
         retry_temperature: float = 1.0,
         retry_top_k: int = 0,
         seed: int = 0,
+        ldm: Any | None = None,
     ) -> None:
         if mover not in ("idm", "reader"):
             raise ValueError(f"mover must be 'idm' or 'reader', got {mover!r}")
@@ -91,7 +106,13 @@ class VideoWorldAgent:
             retry_top_k,
         )
         self.generator = torch.Generator().manual_seed(seed)
-        self.video_only = not getattr(ar, "uses_codes", True)
+        self.video_only = not ar.layout.with_codes
+        self.ldm = ldm
+        if self.video_only and mover == "idm" and ldm is None:
+            raise ValueError(
+                "this AR generates no codes (ldm: none): the IDM mover needs the LDM for them "
+                "(pass ldm=load_ldm(ldm_ckpt), or use mover: reader)"
+            )
 
     @torch.no_grad()
     def propose(
@@ -118,6 +139,12 @@ class VideoWorldAgent:
                 logits[i, PASS if move in (None, "unknown") else move_to_class(move)] = 0.0
         else:
             codes = gen.get("codes")
+            if codes is None:  # video-only AR: the LDM's codes of (x_t, x^_t+1 held)
+                pred = (next_frame.clamp(0, 1) * 255).round().byte()
+                clip = torch.cat(
+                    [frames[:, None], repeat(pred, "b c y x -> b t c y x", t=self.ldm.H)], 1
+                )
+                codes = self.ldm.codes(clip).cpu()
             logits = self.idm.predict_move(next_frame, codes, frames)
         return {"logits": logits, "next_frame": next_frame, "codes": gen.get("codes")}
 
@@ -176,6 +203,7 @@ class VideoWorldPlayer:
         name: str = "videoworld",
         config: str | None = None,
         threads: int = 1,
+        ldm_ckpt: str | None = None,
     ) -> None:
         """Unset arguments come from ``config`` (an eval YAML, default ``configs/eval.yaml``:
         its ``model.init_args``), whose paths follow ``$VW_RUNS`` (the main job's ``runs/go``)."""
@@ -191,12 +219,16 @@ class VideoWorldPlayer:
         ar = ARModule.load_from_checkpoint(
             _require(Path(ar_ckpt), "make ar", "AR"), map_location="cpu"
         )
-        idm = None
+        idm = ldm = None
         if mover == "idm":
             from videoworld.idm.module import load_idm
 
             idm = load_idm(_require(Path(idm_ckpt), "make idm", "IDM"))
-        self.agent = VideoWorldAgent(ar, idm, mover=mover, max_retries=max_retries, seed=seed)
+            if not ar.layout.with_codes:
+                ldm = load_ldm(ldm_ckpt or spec.get("ldm_ckpt"))
+        self.agent = VideoWorldAgent(
+            ar, idm, mover=mover, max_retries=max_retries, seed=seed, ldm=ldm
+        )
         self.last_stats: dict[str, Any] = {}
 
     def reset(self, size: int, komi: float) -> None:

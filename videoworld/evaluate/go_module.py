@@ -24,7 +24,7 @@ from typing import Any
 import lightning as L
 import torch
 
-from videoworld.evaluate.agent import VideoWorldAgent, _require, class_to_move
+from videoworld.evaluate.agent import VideoWorldAgent, _require, class_to_move, load_ldm
 from videoworld.evaluate.arena import GameResult, run_arena, save_results, summarise
 from videoworld.evaluate.elo import DEFAULT_ANCHOR, fit_elo
 from videoworld.evaluate.go_metrics import MoveScores, board_of
@@ -43,6 +43,8 @@ class GoEvalModule(L.LightningModule):
         ar_ckpt: the VideoWorld AR checkpoint (its tokenizer comes from its own hparams).
         video_only_ckpt: the video-only baseline (``ldm: none``); ``None`` leaves it out.
         idm_ckpt: the IDM; with ``mover: reader`` it is not used.
+        ldm_ckpt: the LDM, used only by the video-only agent's IDM (its AR generates no codes:
+            the IDM gets the LDM's codes of the current frame and the generated next frame).
         mover: ``idm`` or ``reader`` (the release's pixel reader).
         max_retries: sampled candidates tried after an illegal first proposal (then pass).
         opponents: arena opponents of each agent, names from :data:`OPPONENTS`.
@@ -56,6 +58,7 @@ class GoEvalModule(L.LightningModule):
         ar_ckpt: Path = Path("runs/go/ar/checkpoints/best.ckpt"),
         video_only_ckpt: Path | None = Path("runs/go/ar_video_only/checkpoints/best.ckpt"),
         idm_ckpt: Path | None = Path("runs/go/idm/checkpoints/best.ckpt"),
+        ldm_ckpt: Path | None = Path("runs/go/ldm/checkpoints/best.ckpt"),
         mover: str = "idm",
         max_retries: int = 8,
         opponents: tuple[str, ...] = ("random", "gnugo-l1", "gnugo-l5", "gnugo-l10"),
@@ -91,6 +94,7 @@ class GoEvalModule(L.LightningModule):
                 "ar_ckpt": str(hp.ar_ckpt),
                 "mover": hp.mover,
                 "idm_ckpt": str(hp.idm_ckpt) if hp.idm_ckpt else None,
+                "ldm_ckpt": str(hp.ldm_ckpt) if hp.ldm_ckpt else None,
                 "max_retries": hp.max_retries,
                 "name": "videoworld",
             }
@@ -112,8 +116,9 @@ class GoEvalModule(L.LightningModule):
             ar = ARModule.load_from_checkpoint(
                 _require(Path(spec["ar_ckpt"]), target, "AR"), map_location="cpu"
             )
+            ldm = load_ldm(hp.ldm_ckpt) if idm is not None and not ar.layout.with_codes else None
             self.agents[name] = VideoWorldAgent(
-                ar, idm, mover=hp.mover, max_retries=hp.max_retries, seed=hp.seed
+                ar, idm, mover=hp.mover, max_retries=hp.max_retries, seed=hp.seed, ldm=ldm
             )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
