@@ -30,9 +30,16 @@ from videoworld.evaluate.elo import DEFAULT_ANCHOR, fit_elo
 from videoworld.evaluate.go_metrics import MoveScores, board_of
 from videoworld.evaluate.players import RandomPlayer
 
+# Arena games are scored by area with every stone on the board counted alive (no dead-stone
+# removal), so GNU Go must not pass while its opponent's dead stones still stand:
+# --capture-all-dead makes it capture them first, and --chinese-rules scores by area as we do.
+ARENA_GNUGO = "gnugo --mode gtp --level {level} --seed {seed} --capture-all-dead --chinese-rules"
 OPPONENTS = {
     "random": {"kind": "random", "name": "random"},
-    **{f"gnugo-l{lv}": {"kind": "gtp", "level": lv, "name": f"gnugo-l{lv}"} for lv in (1, 5, 10)},
+    **{
+        f"gnugo-l{lv}": {"kind": "gtp", "command": ARENA_GNUGO, "level": lv, "name": f"gnugo-l{lv}"}
+        for lv in (1, 5, 10)
+    },
 }
 
 
