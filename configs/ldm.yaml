@@ -15,9 +15,13 @@
 #   + change_only (frame 0 is a "no change" sink: z carries no board)        0.94 / 0.83, 19%  <- this
 #   LayerNorm + gain instead of BatchNorm: 1 code per step; FSQ [4,4,4,4,4]: 0.96 at 750, 5%
 # The FSQ bottleneck is what slows learning (66% without it, 19% with it at the same step).
-# Each row is one seed; reruns of one config on the regenerated data (1000 games) varied by a few
-# points of ratio at step 250-1000, and scaling z before FSQ by 0.5 or 3 (BatchNorm weight) did
-# not help (0.96-0.97 at step 1000).
+# Each row is one seed. `benchmarks/ldm_ablation.py` (same seed) reproduces the marked row
+# exactly on the 1000-game data: 0.94 / 0.83, 19.2% at 1000. Scaling z before FSQ by 0.5 or 3
+# (BatchNorm weight) made it worse (0.96-0.97 at 1000, 4.5%).
+# The paper's FSQ levels [8,8,8,5,5,5] (6 dims, 64,000 codes) learn faster:
+# `--overrides '{"levels": [8, 8, 8, 5, 5, 5]}'` gives 0.936 / 14.2% at 250, 0.835 / 22.8% at
+# 500 and 0.730 / 43.5% at 1000 (distinct codes 56-83 per step). This config keeps [8,5,5,5]
+# because the AR's code vocabulary would grow from 1000 to 64,000 ids (issue 5's next step).
 # This config in `make all` (3000 steps, 512 val clips, 2026-12-14): mse_ratio 0.784 (per step h
 # 0.73-0.82), next board read right 31.3% (bar: 95%, NOT met), distinct codes per step 21/43/22/
 # 52/22 (perplexity 6-18): the codes carry part of the move; too few codes are in use.
