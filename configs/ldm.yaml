@@ -20,8 +20,10 @@
 # (BatchNorm weight) made it worse (0.96-0.97 at 1000, 4.5%).
 # The paper's FSQ levels [8,8,8,5,5,5] (6 dims, 64,000 codes) learn faster:
 # `--overrides '{"levels": [8, 8, 8, 5, 5, 5]}'` gives 0.936 / 14.2% at 250, 0.835 / 22.8% at
-# 500 and 0.730 / 43.5% at 1000 (distinct codes 56-83 per step). This config keeps [8,5,5,5]
-# because the AR's code vocabulary would grow from 1000 to 64,000 ids (issue 5's next step).
+# 500 and 0.730 / 43.5% at 1000 (distinct codes 56-83 per step). Other 6-dim levels at 1000
+# steps: [3,3,3,3,3,3] (729 codes) 0.763 / 31.5%, [4,4,4,4,4,4] (4096) 0.815 / 23.2%. This config
+# keeps [8,5,5,5] (the one the main job in docs/BENCHMARKS.md ran) because the AR's code
+# vocabulary would grow from 1000 to 64,000 ids with the paper's levels (issue 5's next step).
 # This config in `make all` (3000 steps, 512 val clips, 2026-12-14): mse_ratio 0.784 (per step h
 # 0.73-0.82), next board read right 31.3% (bar: 95%, NOT met), distinct codes per step 21/43/22/
 # 52/22 (perplexity 6-18): the codes carry part of the move; too few codes are in use.
