@@ -4,7 +4,8 @@
 # batch 16, 100 warm-up steps (the paper: 5.4e-5, (0.5, 0.9), 3e4 warm-up, 1e5 steps); fp32.
 # Deviations from Alg. 1 (all causal; docs/ARCHITECTURE.md "LDM"), found by ablation on 6,000 train
 # / 400 val clips, 1 thread, future-frame MSE / copy-frame-0 MSE ("ratio") and next-board read at
-# step 250 / 1000 (scripts in the session notes of issue 5):
+# step 250 / 1000 (`benchmarks/ldm_ablation.py --overrides ...` reruns each row but the oracle one,
+# a throwaway diagnostic not kept in the repository):
 #   the config of session 1 (broadcast codes, mid residual blocks, no skip)   1.86 / 1.13, 5%
 #   + first_frame_skip + zero-initialised last layer                          1.03, 5%
 #   + value_pe, change_reference previous, decoder PE x codes                 1.02, 5%
