@@ -12,7 +12,10 @@ Run after ``make data``::
 
 ``--overrides`` is JSON merged over the model arguments of ``--config`` (default
 ``configs/ldm.yaml``); ``--no-fsq`` passes the continuous z to the decoder (an upper bound that
-shows what the FSQ bottleneck costs). One thread by default (``--threads``).
+shows what the FSQ bottleneck costs); ``--oracle-codes`` replaces z by a learned embedding of the
+move that the board reader sees between frames h-1 and h (a diagnostic of the decoder alone:
+can it draw a move it is told? It prints the training batch's ratio). One thread by default
+(``--threads``).
 """
 
 from __future__ import annotations
@@ -52,6 +55,22 @@ def load_clips(split_dir: Path, n: int, frames: int) -> torch.Tensor:
     if not out:
         raise FileNotFoundError(f"no clips in {split_dir}: run 'make data' first")
     return torch.from_numpy(np.stack(out))
+
+
+def read_moves(u: torch.Tensor, size: int) -> torch.Tensor:
+    """Clips uint8 [B, 1+H, 3, S, S] -> [B, H] index of the point that became a stone between
+    frames h-1 and h (board reader, pixels only), 81 when none did."""
+    reader = get_renderer(size)
+    grids = [
+        reader.read_many(rearrange(u[:, t], "b c y x -> b y x c").numpy())
+        for t in range(u.shape[1])
+    ]
+    out = torch.full((u.shape[0], u.shape[1] - 1), 81)
+    for t in range(1, u.shape[1]):
+        new = ((grids[t - 1] == 0) & (grids[t] != 0)).reshape(len(u), -1)
+        for i in np.flatnonzero(new.any(1)):
+            out[i, t - 1] = int(np.flatnonzero(new[i])[0])
+    return out
 
 
 def to_float(u: torch.Tensor) -> torch.Tensor:
@@ -98,6 +117,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--train-clips", type=int, default=6000)
     p.add_argument("--val-clips", type=int, default=400)
     p.add_argument("--no-fsq", action="store_true")
+    p.add_argument("--oracle-codes", action="store_true")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
@@ -113,7 +133,11 @@ def main(argv: list[str] | None = None) -> None:
     model = LatentDynamicsModel(**kw)
     if args.no_fsq:
         model.quantize = lambda z: (z, torch.zeros(z.shape[:2], dtype=torch.long))
-    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=0.01, betas=(0.9, 0.99))
+    params = list(model.parameters())
+    if args.oracle_codes:
+        moves = torch.nn.Embedding(82, kw["channels"][-1])
+        params += list(moves.parameters())
+    opt = torch.optim.AdamW(params, lr=lr, weight_decay=0.01, betas=(0.9, 0.99))
 
     def schedule(step: int) -> float:  # 100 warm-up steps, then cosine to 5%
         cos = 0.5 * (1 + np.cos(np.pi * min(step, args.steps) / args.steps))
@@ -123,8 +147,14 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps({"model": kw, "lr": lr, "train": len(train), "val": len(val)}), flush=True)
     t0 = time.time()
     for step in range(1, args.steps + 1):
-        x = to_float(train[torch.randint(0, len(train), (args.batch_size,))])
-        loss = F.mse_loss(model(x)[0], x)
+        u = train[torch.randint(0, len(train), (args.batch_size,))]
+        x = to_float(u)
+        if args.oracle_codes:
+            f = model.encoder(rearrange(x, "b t c y x -> b c t y x"))
+            rec = model.decode(moves(read_moves(u, size)), f[:, :, 0], x[:, 0])
+        else:
+            rec = model(x)[0]
+        loss = F.mse_loss(rec, x)
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -132,7 +162,12 @@ def main(argv: list[str] | None = None) -> None:
         sched.step()
         if step % args.every == 0 or step == args.steps:
             out = {"step": step, "seconds": round(time.time() - t0)}
-            print(json.dumps(out | evaluate(model, val, H, size)), flush=True)
+            if args.oracle_codes:  # the model's own codes mean nothing here: the batch's ratio
+                copy = F.mse_loss(x[:, :1].expand_as(x[:, 1:]), x[:, 1:])
+                out["train_ratio"] = round(float(F.mse_loss(rec[:, 1:], x[:, 1:]) / copy), 4)
+            else:
+                out |= evaluate(model, val, H, size)
+            print(json.dumps(out), flush=True)
 
 
 if __name__ == "__main__":

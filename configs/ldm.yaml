@@ -4,13 +4,14 @@
 # batch 16, 100 warm-up steps (the paper: 5.4e-5, (0.5, 0.9), 3e4 warm-up, 1e5 steps); fp32.
 # Deviations from Alg. 1 (all causal; docs/ARCHITECTURE.md "LDM"), found by ablation on 6,000 train
 # / 400 val clips, 1 thread, future-frame MSE / copy-frame-0 MSE ("ratio") and next-board read at
-# step 250 / 1000 (`benchmarks/ldm_ablation.py --overrides ...` reruns each row but the oracle one,
-# a throwaway diagnostic not kept in the repository):
+# step 250 / 1000 (`benchmarks/ldm_ablation.py --overrides ...` reruns each row):
 #   the config of session 1 (broadcast codes, mid residual blocks, no skip)   1.86 / 1.13, 5%
 #   + first_frame_skip + zero-initialised last layer                          1.03, 5%
 #   + value_pe, change_reference previous, decoder PE x codes                 1.02, 5%
-#   decoder fed *oracle* move codes (pixel-read, diagnostic only): with the mid residual blocks
-#   0.98 after 300 steps; without them and with code_map 0.82 after 200; a linear code->image 0.73
+#   decoder fed the pixel-read move instead of z (`--oracle-codes --steps 300 --train-clips 2000`,
+#   training-batch ratio): this decoder 0.62 after 300 steps; broadcast codes with the mid
+#   residual blocks (`--overrides '{"code_map": false, "mid_dilations": [1, 2]}'`) 0.62 too, so
+#   both can draw a move they are told; the gain of the next row shows with learned codes only
 #   + code_map, mid_dilations [] (this decoder), continuous z (no FSQ)       0.68, next-board 66%
 #   the same with FSQ [8,5,5,5] + per-step BatchNorm                         0.97 / 0.90, 5%
 #   + change_only (frame 0 is a "no change" sink: z carries no board)        0.94 / 0.83, 19%  <- this

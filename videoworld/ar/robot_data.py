@@ -240,33 +240,5 @@ class OracleRobotData(ARRobotData):
     label_free: ClassVar[bool] = False
     with_actions: ClassVar[bool] = True
 
-    def __init__(
-        self,
-        data_dir: Path = Path("data/robot"),
-        batch_size: int = 16,
-        num_workers: int = 0,
-        shuffle_buffer: int = 1000,
-        resampled: bool = False,
-        epoch_samples: int | None = None,
-        train_split: str = "train",
-        val_split: str = "val",
-        seed: int = 0,
-        steps: int = 4,
-        window_every: int = 1,
-        require_dense: bool = True,
-    ) -> None:
-        super().__init__(
-            data_dir=data_dir,
-            batch_size=batch_size,
-            num_workers=num_workers,
-            shuffle_buffer=shuffle_buffer,
-            resampled=resampled,
-            epoch_samples=epoch_samples,
-            train_split=train_split,
-            val_split=val_split,
-            seed=seed,
-            steps=steps,
-            window_every=window_every,
-            ldm="none",
-            require_dense=require_dense,
-        )
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(ldm="none", **kwargs)  # tokens and actions; the oracle reads no codes

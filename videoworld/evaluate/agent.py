@@ -68,12 +68,11 @@ def load_ldm(path: str | Path | None) -> Any:
     the IDM gets the LDM's codes of the clip ``(x_t, x^_t+1, ..., x^_t+1)``)."""
     from videoworld.ldm.module import LDMModule
 
-    if not path or not Path(path).is_file():
-        raise FileNotFoundError(
-            f"the video-only agent's IDM needs the LDM's codes, but ldm_ckpt {path!r} does not "
-            "exist: run 'make ldm' (or set model.init_args.ldm_ckpt, or use mover: reader)"
-        )
-    return LDMModule.load_from_checkpoint(path, map_location="cpu").eval()
+    if not path:
+        raise ValueError("the video-only agent's IDM needs the LDM's codes: set ldm_ckpt")
+    return LDMModule.load_from_checkpoint(
+        _require(Path(path), "make ldm", "LDM"), map_location="cpu"
+    ).eval()
 
 
 class VideoWorldAgent:

@@ -58,7 +58,7 @@ class FrameNorm(nn.Module):
 class ResBlock(nn.Module):
     """Two causal 3D convolutions with per-frame norm and SiLU, plus the identity."""
 
-    def __init__(self, channels: int, kt: int, dilation: int = 1, zero_init: bool = False) -> None:
+    def __init__(self, channels: int, kt: int, dilation: int = 1) -> None:
         super().__init__()
         self.body = nn.Sequential(
             FrameNorm(channels),
@@ -68,9 +68,6 @@ class ResBlock(nn.Module):
             nn.SiLU(),
             CausalConv3d(channels, channels, (kt, 3, 3), dilation=dilation),
         )
-        if zero_init:  # starts as the identity
-            nn.init.zeros_(self.body[-1].conv.weight)
-            nn.init.zeros_(self.body[-1].conv.bias)
 
     def forward(self, x: Tensor) -> Tensor:
         return x + self.body(x)

@@ -168,8 +168,7 @@ class Decoder(nn.Module):
         self.code_map = nn.Linear(top, top * grid * grid) if code_map else None
         self.patch, self.temporal_cumsum = patch, temporal_cumsum
         self.pe = nn.Parameter(torch.zeros(top, 1, grid, grid)) if position_embedding else None
-        zero = temporal_cumsum  # residual blocks start as the identity (see below)
-        self.mid = nn.Sequential(*(ResBlock(top, kt, d, zero) for d in mid_dilations))
+        self.mid = nn.Sequential(*(ResBlock(top, kt, dilation=d) for d in mid_dilations))
         layers: list[nn.Module] = []
         for c_in, c_out in zip(channels[::-1][:-1], channels[::-1][1:]):
             layers += [
@@ -178,7 +177,7 @@ class Decoder(nn.Module):
                 nn.Upsample(scale_factor=(1, 2, 2), mode="nearest"),
                 CausalConv3d(c_in, c_out, (kt, 3, 3)),
             ]
-            layers += [ResBlock(c_out, kt, zero_init=zero) for _ in range(res_blocks)]
+            layers += [ResBlock(c_out, kt) for _ in range(res_blocks)]
         layers += [
             FrameNorm(channels[0]),
             nn.SiLU(),
