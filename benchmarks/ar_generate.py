@@ -1,17 +1,39 @@
 """AR generation speed: KV-cache decoding against full recompute, and milliseconds per Go move
-(codes + next-frame tokens, batch 1, greedy) p50 / p95, at a config's model size.
+(codes + next-frame tokens, batch 1, greedy) p50 / p95, at a config's model size, one slot per
+forward call and with speculative checking of x_t's tokens as the guess for x_{t+1}.
 
     .venv/bin/python -m benchmarks.ar_generate --config configs/ar.yaml --moves 50
+    .venv/bin/python -m benchmarks.ar_generate --ckpt runs/go/ar/checkpoints/best.ckpt
+
+Without ``--ckpt`` the model is randomly initialised and the boards random (a random model does
+not copy the board, so the speculative guess is rarely right); with ``--ckpt`` the trained model
+plays the first boards of the val token shards (``--tokens``).
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+from pathlib import Path
 
+import numpy as np
 import torch
+import webdataset as wds
 
 from benchmarks.ar_common import module_from_config, timeit
+from videoworld.ar.module import ARModule
+from videoworld.data.shards import decode_member, list_shards
+
+
+def val_boards(tokens_dir: Path, n: int) -> torch.Tensor:
+    """Frame 0 tokens [n, h, w] of the first ``n`` clips of a token split."""
+    out = []
+    for shard in list_shards(tokens_dir):
+        for sample in wds.WebDataset(str(shard), shardshuffle=False):
+            out.append(decode_member("tokens.npy", sample["tokens.npy"])[0])
+            if len(out) == n:
+                return torch.from_numpy(np.stack(out)).long()
+    raise FileNotFoundError(f"fewer than {n} clips in {tokens_dir}: run 'make tokenizer' first")
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -27,10 +49,16 @@ def main() -> None:
         "--batch-size", type=int, default=8, help="batch of the cache-vs-recompute comparison"
     )
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--ckpt", type=Path, default=None, help="a trained AR checkpoint")
+    parser.add_argument("--tokens", type=Path, default=Path("data/go/tokens/val"))
     args = parser.parse_args()
 
     torch.manual_seed(0)
-    module, _ = module_from_config(args.config)
+    if args.ckpt:
+        module = ARModule.load_from_checkpoint(args.ckpt, map_location="cpu", tokenizer_ckpt=None)
+        args.config = str(args.ckpt)
+    else:
+        module, _ = module_from_config(args.config)
     module.eval()
     c = module.cfg
     steps = sum(s.forced is None for s in module.template)
@@ -42,21 +70,35 @@ def main() -> None:
     for threads in args.threads:
         torch.set_num_threads(threads)
         boards = torch.randint(0, c.frame_vocab, (args.batch_size, *c.grid))
-        cached = timeit(lambda b=boards: module.generate_move(b, use_cache=True), 3, warmup=1)
+        cached = timeit(
+            lambda b=boards: module.generate_move(b, use_cache=True, speculative=False), 3, warmup=1
+        )
         full = timeit(lambda b=boards: module.generate_move(b, use_cache=False), 3, warmup=1)
         speedup = statistics.median(full) / statistics.median(cached)
         print(
             f"[{threads} thread(s)] batch {args.batch_size}: KV cache {statistics.median(cached) * 1e3:.1f} ms, "
             f"full recompute {statistics.median(full) * 1e3:.1f} ms per move -> {speedup:.1f}x"
         )
-        one = torch.randint(0, c.frame_vocab, (1, *c.grid))
-        times = [
-            t * 1e3 for t in timeit(lambda b=one: module.generate_move(b), args.moves, warmup=3)
-        ]
-        print(
-            f"[{threads} thread(s)] ms per Go move (batch 1): p50 {percentile(times, 50):.1f}, "
-            f"p95 {percentile(times, 95):.1f} over {args.moves} moves"
-        )
+        if args.ckpt:
+            moves = iter(val_boards(args.tokens, args.moves + 3)[:, None])
+        else:
+            moves = iter(torch.randint(0, c.frame_vocab, (args.moves + 3, 1, *c.grid)))
+        boards = list(moves)
+        for speculative in (False, True):
+            it = iter(boards)
+            times = [
+                t * 1e3
+                for t in timeit(
+                    lambda it=it, s=speculative: module.generate_move(next(it), speculative=s),
+                    args.moves,
+                    warmup=3,
+                )
+            ]
+            print(
+                f"[{threads} thread(s)] ms per Go move (batch 1, speculative={speculative}): "
+                f"p50 {percentile(times, 50):.1f}, p95 {percentile(times, 95):.1f} over "
+                f"{args.moves} moves"
+            )
 
 
 if __name__ == "__main__":

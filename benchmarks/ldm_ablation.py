@@ -118,6 +118,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--val-clips", type=int, default=400)
     p.add_argument("--no-fsq", action="store_true")
     p.add_argument("--oracle-codes", action="store_true")
+    p.add_argument(
+        "--no-round",
+        action="store_true",
+        help="FSQ's projections and tanh bound without the rounding (what the rounding costs)",
+    )
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
@@ -133,6 +138,15 @@ def main(argv: list[str] | None = None) -> None:
     model = LatentDynamicsModel(**kw)
     if args.no_fsq:
         model.quantize = lambda z: (z, torch.zeros(z.shape[:2], dtype=torch.long))
+    if args.no_round:
+        fsq = model.fsq
+
+        def unrounded(z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+            return fsq.project_out(torch.tanh(fsq.project_in(z))), torch.zeros(
+                z.shape[:2], dtype=torch.long
+            )
+
+        model.quantize = unrounded
     params = list(model.parameters())
     if args.oracle_codes:
         moves = torch.nn.Embedding(82, kw["channels"][-1])

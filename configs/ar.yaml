@@ -1,6 +1,6 @@
 # AR transformer (VideoWorld, paper Sec. 3.3), CPU default: trains within ~12 min on 2 cores.
 # Vocabulary sizes, H and grid match configs/tokenizer.yaml (240 ids, 8x8 tokens at 64 px) and
-# configs/ldm.yaml (1000 codes, H=5): sequences of 139 ids (tests check the match).
+# configs/ldm.yaml (4096 codes, H=5): sequences of 139 ids (tests check the match).
 # Deviations from Table A.1 for the short CPU run: lr 1e-3, 100 warm-up steps, 1000 steps,
 # batch 32 (the paper: 3e-5, 3e4 warm-up, 1e6 steps, batch 256).
 seed_everything: 0
@@ -29,7 +29,7 @@ model:
   class_path: videoworld.ar.module.ARModule
   init_args:
     model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 160}
-    layout: {domain: go, frame_vocab: 240, code_vocab: 1000, H: 5, grid: [8, 8]}
+    layout: {domain: go, frame_vocab: 240, code_vocab: 4096, H: 5, grid: [8, 8]}
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
     predict: codes+video
     ldm: codes

@@ -1,7 +1,8 @@
 # LDM (supplement Alg. 1), CPU default for `make all` (DOMAIN=go): 64 px clips of 1+H = 6 frames,
-# patch-8 embedding to an 8x8 grid, 64 channels (the code width C), FSQ levels [8,5,5,5] (1000 codes: the AR
-# config's code_vocab). Deviations from Table A.1 for a short CPU run: lr 3e-3, betas (0.9, 0.99),
-# batch 16, 100 warm-up steps (the paper: 5.4e-5, (0.5, 0.9), 3e4 warm-up, 1e5 steps); fp32.
+# patch-8 embedding to an 8x8 grid, 64 channels (the code width C), FSQ levels [4,4,4,4,4,4] (4096
+# codes: the AR config's code_vocab) with fsq_batchnorm. Deviations from Table A.1 for a short CPU
+# run: lr 3e-3, betas (0.9, 0.99), batch 16, 100 warm-up steps (the paper: 5.4e-5, (0.5, 0.9), 3e4
+# warm-up, 1e5 steps); fp32.
 # Deviations from Alg. 1 (all causal; docs/ARCHITECTURE.md "LDM"), found by ablation on 6,000 train
 # / 400 val clips, 1 thread, future-frame MSE / copy-frame-0 MSE ("ratio") and next-board read at
 # step 250 / 1000 (`benchmarks/ldm_ablation.py --overrides ...` reruns each row):
@@ -14,7 +15,7 @@
 #   both can draw a move they are told; the gain of the next row shows with learned codes only
 #   + code_map, mid_dilations [] (this decoder), continuous z (no FSQ)       0.68, next-board 66%
 #   the same with FSQ [8,5,5,5] + per-step BatchNorm                         0.97 / 0.90, 5%
-#   + change_only (frame 0 is a "no change" sink: z carries no board)        0.94 / 0.83, 19%  <- this
+#   + change_only (frame 0 is a "no change" sink: z carries no board)        0.94 / 0.83, 19%  <- session 2
 #   LayerNorm + gain instead of BatchNorm: 1 code per step; FSQ [4,4,4,4,4]: 0.96 at 750, 5%
 # The FSQ bottleneck is what slows learning (66% without it, 19% with it at the same step).
 # Each row is one seed. `benchmarks/ldm_ablation.py` (same seed) reproduces the marked row
@@ -22,13 +23,25 @@
 # (BatchNorm weight) made it worse (0.96-0.97 at 1000, 4.5%).
 # The paper's FSQ levels [8,8,8,5,5,5] (6 dims, 64,000 codes) learn faster:
 # `--overrides '{"levels": [8, 8, 8, 5, 5, 5]}'` gives 0.936 / 14.2% at 250, 0.835 / 22.8% at
-# 500 and 0.730 / 43.5% at 1000 (distinct codes 56-83 per step). Other 6-dim levels at 1000
-# steps: [3,3,3,3,3,3] (729 codes) 0.763 / 31.5%, [4,4,4,4,4,4] (4096) 0.815 / 23.2%. This config
-# keeps [8,5,5,5] (the one the main job in docs/BENCHMARKS.md ran) because the AR's code
-# vocabulary would grow from 1000 to 64,000 ids with the paper's levels (issue 5's next step).
-# This config in `make all` (3000 steps, 512 val clips, 2026-12-14): mse_ratio 0.784 (per step h
-# 0.73-0.82), next board read right 31.3% (bar: 95%, NOT met), distinct codes per step 21/43/22/
-# 52/22 (perplexity 6-18): the codes carry part of the move; too few codes are in use.
+# 500 and 0.730 / 43.5% at 1000. Other 6-dim levels at 1000 steps: [3,3,3,3,3,3] (729 codes)
+# 0.763 / 31.5%, [4,4,4,4,4,4] (4096) 0.815 / 23.2%.
+# Session 3 (same harness, one seed, 1000 steps unless said; "not kept" = the switch was removed):
+#   --no-fsq (continuous 64-wide z)                               0.597 / 81.5% at 250, 91% at 500
+#   --no-round (FSQ's 4-dim projection + tanh, no rounding)       0.945 / 4.5% at 500
+#     so the narrow projection, not the rounding, is what slows learning
+#   an MLP (2 x 256) on each code before code_map (not kept)      0.965 / 4.5%
+#   FSQ noise dropout 0.5 (library option, not kept)              0.907 / 12% at 750
+#   10 binary dims [2]*10 / [3]*7, symmetric bins (not kept)      0.827 / 27.8%, 0.798 / 32.8% at 750
+#   fsq_batchnorm (BatchNorm between FSQ's project_in and bound):
+#     [8,5,5,5] 0.797 / 28.5%; [8,8,8,5,5,5] 0.684 / 53.0%; [3]*6 0.763 / 29.0%;
+#     [4]*6 0.678 / 52.5%                                                      <- this config
+#   [4]*6 + fsq_batchnorm with --steps 3000: 0.667 / 57.8% at 1000, 0.627 / 65.5% at 1500,
+#     0.595 / 67.2% at 2000, 0.568 / 69.0% at 3000 (distinct codes per step 89-106 of 400 clips)
+#   + query h sees frames 0 and h only (not kept)                 0.681 / 50.5%
+#   + a learned vector per code id added to the decoder input     0.703 / 46.5% at 750 (not kept)
+#   kt 1 (per-frame encoder)                                      1.26 at 500: worse than copying
+# [4]*6 keeps the AR's code range at 4096 ids (the paper's levels would need 64,000); with
+# fsq_batchnorm the paper's levels are no better at 1000 steps (53.0% against 52.5%).
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -62,7 +75,7 @@ model:
     image_size: 64
     patch: 8
     channels: [64]
-    levels: [8, 5, 5, 5]
+    levels: [4, 4, 4, 4, 4, 4]
     kt: 3
     res_blocks: 1
     mid_dilations: []
@@ -76,6 +89,7 @@ model:
     value_pe: true
     first_frame_skip: true
     code_map: true
+    fsq_batchnorm: true
     l1_weight: 0.0
     lr: 3.0e-3
     weight_decay: 0.01

@@ -77,6 +77,28 @@ def test_generate_with_cache_equals_recompute():
     assert torch.equal(a, b)
 
 
+def test_speculative_greedy_equals_greedy():
+    """Checking a draft in blocks (with cache rollback) returns exactly the greedy ids, whether
+    the draft is x_t (the Go guess), the answer itself, partly wrong, or empty; a right draft
+    needs fewer forward calls than slots."""
+    vocab = Vocab(frame_vocab=20, code_vocab=10)
+    layout = GoLayout(vocab, H=3, tokens_per_frame=16, predict="codes+video")
+    net = _net(vocab.size)
+    xt = torch.randint(0, 20, (3, 4, 4))
+    prefix = layout.prefix(xt.flatten(1))
+    template = layout.template()
+    plain = generate(net, prefix, template)
+    wrong = plain.clone()
+    wrong[0, 9], wrong[2, 14] = -1, (wrong[2, 14] - NUM_SPECIALS + 1) % 20 + NUM_SPECIALS
+    calls = []
+    net.register_forward_hook(lambda *_: calls.append(1))
+    for draft in (layout.draft(xt), plain, wrong, torch.full_like(plain, -1)):
+        calls.clear()
+        assert torch.equal(generate(net, prefix, template, draft=draft), plain)
+        if draft is plain:
+            assert len(calls) < len(template) // 2, f"{len(calls)} calls for a right draft"
+
+
 @pytest.mark.parametrize(
     "sampling", [Sampling(), Sampling(temperature=2.0), Sampling(temperature=1.5, top_k=3)]
 )

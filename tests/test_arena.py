@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from videoworld.evaluate.arena import play_game, run_arena, schedule, summarise
@@ -64,3 +65,29 @@ def test_dead_engine_voids_the_game():
         referee=None,
     )
     assert r.void and r.reason
+
+
+def test_move_scores_count_the_game_move_and_passes():
+    """Game move % compares with the move the pixel reader sees between the real frames."""
+    import torch
+
+    from videoworld.evaluate.go_metrics import MoveScores, game_move
+    from videoworld.go.render import get_renderer
+
+    board = Board(9)
+    before = board.grid.copy()
+    board.play((2, 3), "b")
+    renderer = get_renderer(64)
+    clip = torch.from_numpy(np.stack([renderer.render(before), renderer.render(board.grid)]))
+    clip = clip.permute(0, 3, 1, 2).contiguous()
+    assert game_move(clip) == (2, 3)
+    assert game_move(clip[[0, 0]]) is None  # no change: a pass
+    scores = MoveScores()
+    oracle = {"best": "D7", "top_moves": [["D7", 10.0]]}
+    empty = Board(9)
+    scores.add(empty, (2, 3), oracle, played=(2, 3))
+    scores.add(empty, None, oracle, played=(2, 3))
+    scores.add(empty, (4, 4), oracle, played="unknown")
+    out = scores.as_dict()
+    assert out["game_move_positions"] == 2 and out["game_move_acc_pct"] == 50.0
+    assert abs(out["pass_pct"] - 100 / 3) < 1e-9

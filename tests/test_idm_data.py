@@ -176,7 +176,17 @@ def test_smoke_config_overfits_one_batch(idm_root, tmp_path, monkeypatch):
     runs = tmp_path / "runs"
     monkeypatch.setenv("VW_DATA", str(idm_root))
     monkeypatch.setenv("VW_RUNS", str(runs))
-    main(["fit", "--config", "configs/smoke/idm.yaml", "--model.init_args.ldm_ckpt", "null"])
+    main(
+        [
+            "fit",
+            "--config",
+            "configs/smoke/idm.yaml",
+            "--model.init_args.ldm_ckpt",
+            "null",
+            "--model.init_args.ar_ckpt",
+            "null",
+        ]
+    )
     record = json.loads((runs / "go" / "idm" / "idm_metrics.json").read_text())
     assert record["labelled"]["labelled_samples"] == PLIES
     assert record["labelled"]["labelled_groups"] == 1
@@ -194,7 +204,7 @@ def test_every_idm_config_builds(tier, idm_root):
     from videoworld.idm.module import IDMModule
 
     cfg = yaml.safe_load(Path("configs", tier).read_text())
-    model_args = {**cfg["model"]["init_args"], "ldm_ckpt": None}
+    model_args = {**cfg["model"]["init_args"], "ldm_ckpt": None}  # ar_ckpt: read in setup only
     assert cfg["model"]["class_path"] == "videoworld.idm.module.IDMModule"
     IDMModule(**model_args)
     data_args = {**cfg["data"]["init_args"], "data_dir": idm_root / "go"}
@@ -218,6 +228,8 @@ def test_label_curve_writes_png(idm_root, tmp_path, monkeypatch):
                 "--out",
                 str(out),
                 "--model.init_args.ldm_ckpt",
+                "null",
+                "--model.init_args.ar_ckpt",
                 "null",
                 "--trainer.max_steps",
                 "2",

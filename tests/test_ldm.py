@@ -46,6 +46,7 @@ def tiny_model(H: int = 3, image_size: int = 32, **kw) -> LatentDynamicsModel:
         {"change_values": True, "code_batchnorm": True, "change_reference": "previous"},
         {"change_values": True, "value_pe": True, "code_map": True, "first_frame_skip": True},
         {"change_values": True, "change_reference": "previous", "change_only": True},
+        {"change_values": True, "code_batchnorm": True, "fsq_batchnorm": True},
     ],
 )
 def test_query_h_never_sees_frames_after_h(kw):
@@ -78,6 +79,20 @@ def test_code_batchnorm_statistics_never_mix_steps():
         z2, _ = model.encode(changed)
     assert torch.equal(z2[:, :1], z[:, :1])
     assert not torch.equal(z2[:, 1], z[:, 1])
+
+
+def test_fsq_batchnorm_statistics_never_mix_steps():
+    """The BatchNorm between FSQ's project_in and its bound keeps each step's statistics."""
+    model = tiny_model(fsq_batchnorm=True).train()
+    torch.manual_seed(5)
+    z = torch.randn(6, model.H, 16)
+    with torch.no_grad():
+        ids = model.quantize(z)[1]
+        z2 = z.clone()
+        z2[:, 1:] = torch.randn_like(z2[:, 1:]) * 5
+        ids2 = model.quantize(z2)[1]
+    assert torch.equal(ids2[:, 0], ids[:, 0])
+    assert model.fsq_bn.running_mean.abs().sum() > 0  # statistics did update in training mode
 
 
 def test_encoder_features_of_frame_k_ignore_later_frames():
@@ -136,8 +151,9 @@ def test_first_frame_skip_draws_changes_on_the_first_frame():
         model.decode(torch.zeros(1, model.H, 16), torch.zeros(1, 16, 4, 4))
 
 
-def test_code_ids_in_range_and_round_trip_through_fsq():
-    model = tiny_model()
+@pytest.mark.parametrize("kw", [{}, {"fsq_batchnorm": True}])
+def test_code_ids_in_range_and_round_trip_through_fsq(kw):
+    model = tiny_model(**kw)
     video = torch.rand(4, 1 + model.H, 3, 32, 32) * 2 - 1
     with torch.no_grad():
         z, _ = model.encode(video)

@@ -51,7 +51,10 @@ def test_smoke_chain_writes_every_artifact(smoke_pipeline):
     assert "Best-Action Acc" in report and "videoworld" in report
     results = json.loads((runs / "report.json").read_text())
     assert results["offline"]["videoworld"]["positions"] > 0
+    assert results["offline"]["videoworld"]["game_move_positions"] > 0
     assert results["arena"]["games"] > 0
+    idm = json.loads((runs / "idm" / "idm_metrics.json").read_text())["val"]
+    assert 0.0 <= idm["move_accuracy_generated"] <= 1.0  # the IDM scored on the AR's own outputs
 
 
 @pytest.mark.slow

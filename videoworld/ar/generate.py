@@ -6,6 +6,12 @@ slots are sampled within their id range only (frame positions from frame ids, co
 code ids), so an output never leaves its range. Consecutive forced tokens are fed in one forward
 call; with the KV cache each free slot costs one forward of the new tokens only. ``use_cache=False``
 recomputes the whole sequence at every slot (the reference the benchmark compares against).
+
+Greedy decoding can also take a *draft* (speculative decoding with a guess instead of a draft
+model): for Go the guess for the next frame is the current frame, which a move changes in a few
+tokens only. A run of drafted slots is fed in one forward call; the greedy choices are checked
+against the draft and the cache is rolled back to the first disagreement, so the result is the
+greedy result, in one forward call per disagreement instead of one per slot.
 """
 
 from __future__ import annotations
@@ -51,8 +57,14 @@ def generate(
     words: torch.Tensor | None = None,
     use_cache: bool = True,
     generator: torch.Generator | None = None,
+    draft: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """Fill ``template`` after ``prefix`` [B, P] for every row of the batch -> ids [B, len(template)]."""
+    """Fill ``template`` after ``prefix`` [B, P] for every row of the batch -> ids [B, len(template)].
+
+    ``draft`` [B, len(template)]: guessed ids (-1 = no guess) checked in blocks; used by greedy
+    decoding with the cache only (the output is the same, see the module docstring)."""
+    if draft is not None and sampling.temperature <= 0 and use_cache:
+        return _generate_drafted(model, prefix, template, draft, words)
     b = prefix.shape[0]
     cache = model.new_cache() if use_cache else None
     seq = prefix
@@ -73,3 +85,53 @@ def generate(
         seq = torch.cat([seq, tok], dim=1)
         pending = torch.cat([pending, tok], dim=1)
     return torch.cat(out, dim=1)
+
+
+def _greedy(model: Transformer, hidden: torch.Tensor, slot: Slot) -> torch.Tensor:
+    """The greedy id [B] of ``slot`` from the hidden state [B, D] that predicts it."""
+    if slot.forced is not None:
+        return torch.full(hidden.shape[:1], slot.forced, dtype=torch.long, device=hidden.device)
+    return model.logits(hidden, slot.lo, slot.hi).argmax(dim=-1) + slot.lo
+
+
+def _generate_drafted(
+    model: Transformer,
+    prefix: torch.Tensor,
+    template: Sequence[Slot],
+    draft: torch.Tensor,
+    words: torch.Tensor | None,
+) -> torch.Tensor:
+    """Greedy decoding that checks ``draft`` in blocks (see :func:`generate`)."""
+    n = len(template)
+    if draft.shape != (prefix.shape[0], n):
+        raise ValueError(f"draft has shape {tuple(draft.shape)}, expected {(prefix.shape[0], n)}")
+    guess = draft.clone()
+    for j, slot in enumerate(template):  # forced specials are always right
+        if slot.forced is not None:
+            guess[:, j] = slot.forced
+    cache = model.new_cache()
+    out = torch.empty_like(guess)
+    nxt = model(prefix, cache=cache, words=words)[:, -1]  # predicts slot m
+    m = 0  # slots 0..m-1 are final and in the cache
+    while m < n:
+        out[:, m] = _greedy(model, nxt, template[m])
+        end = m + 1  # feed slot m and the guessed run after it
+        while end < n and bool((guess[:, end] >= 0).all()):
+            end += 1
+        base = cache.pos
+        hidden = model(torch.cat([out[:, m : m + 1], guess[:, m + 1 : end]], 1), cache, words)
+        m += 1
+        nxt = hidden[:, 0]
+        for k in range(1, end - m + 1):  # hidden[:, k - 1] predicts slot m + k - 1
+            s = m + k - 1
+            tok = _greedy(model, hidden[:, k - 1], template[s])
+            if not torch.equal(tok, guess[:, s]):
+                cache.pos = base + k  # drop the wrong guess at slot s and after it
+                nxt = hidden[:, k - 1]
+                m = s
+                break
+            out[:, s] = tok
+            nxt = hidden[:, k]
+        else:
+            m = end
+    return out

@@ -238,11 +238,14 @@ class ARModule(L.LightningModule):
         generator: torch.Generator | None = None,
         use_cache: bool = True,
         decode: bool = True,
+        speculative: bool = True,
     ) -> dict[str, torch.Tensor]:
         """One Go move from boards ``tokens_xt`` [B, h, w] -> ``codes`` [B, H] (unless
         ``predict: video``), ``next_tokens`` [B, h, w] (unless ``predict: codes``) and, with a
         tokenizer, ``next_frame`` [B, 3, S, S] in [0, 1]. Greedy by default; ``temperature`` > 0
-        samples, optionally from the ``top_k`` most likely ids."""
+        samples, optionally from the ``top_k`` most likely ids. ``speculative`` (greedy with the
+        cache only): check x_t's tokens as the guess for x_{t+1} in blocks (same output, fewer
+        forward calls)."""
         if self.cfg.domain != "go":
             raise ValueError(
                 "generate_move is for the Go layout: use generate_step for robot sequences"
@@ -250,6 +253,7 @@ class ARModule(L.LightningModule):
         was_training = self.training
         self.eval()
         prefix = self.layout.prefix(rearrange(tokens_xt.to(self.device).long(), "b h w -> b (h w)"))
+        draft = self.layout.draft(tokens_xt.to(self.device)) if speculative else None
         out = generate(
             self.net,
             prefix,
@@ -258,6 +262,7 @@ class ARModule(L.LightningModule):
             None,
             use_cache,
             generator,
+            draft,
         )
         res = self.layout.split_generated(out)
         if "next_tokens" in res:

@@ -169,6 +169,18 @@ class GoLayout:
             ids += [IM_START] + [None] * self.n + [IM_END]
         return ids
 
+    def draft(self, tokens_xt: torch.Tensor) -> torch.Tensor:
+        """A guess for every template slot [B, len(template)]: the next frame's tokens are guessed
+        to be x_t's (``tokens_xt`` [B, h, w]: a move changes a few), other slots -1 (no guess);
+        greedy decoding checks it (:func:`videoworld.ar.generate.generate`)."""
+        b = tokens_xt.shape[0]
+        out = torch.full((b, len(self.template())), -1, dtype=torch.long, device=tokens_xt.device)
+        if self.with_next:
+            i = self.H + 2 if self.with_codes else 0
+            flat = tokens_xt.reshape(b, -1).long() + self.vocab.frame_offset
+            out[:, i + 1 : i + 1 + self.n] = flat
+        return out
+
     def split_generated(self, out: torch.Tensor) -> dict[str, torch.Tensor]:
         """Generated ids [B, len(template)] -> ``codes`` [B, H] and ``next_tokens`` [B, n] as
         codebook indices (offsets removed)."""

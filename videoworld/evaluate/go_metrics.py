@@ -3,6 +3,11 @@
 - Legal rate: share of first-try proposals that are legal moves.
 - Best-Action Acc: share of positions where the move equals the oracle's best move (GNU Go
   level 10's ``reg_genmove``; the paper's oracle is KataGo-9d).
+- Game move: share of positions where the move equals the one played in the game (read off the
+  true next frame by the pixel reader): issue 7's IDM accuracy given the AR's generated frame
+  and codes, the closed-loop counterpart of the IDM's accuracy given the true next frame.
+- Pass: share of proposals that are a pass (the agent's failure mode when the AR copies the
+  board).
 - Action-Value: the oracle's value of the chosen move divided by the value of its best move
   (GNU Go's ``top_moves`` values; 0 when the move is not among them). The paper uses KataGo's
   policy prior instead; where the best move has no positive value (late endgame) the ratio is 1
@@ -13,8 +18,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import torch
+
 from videoworld.evaluate.players import to_vertex
 from videoworld.go.board import Board, Move
+from videoworld.go.render import move_between, read_board
 
 
 def board_of(meta: dict) -> Board:
@@ -32,6 +40,13 @@ def board_of(meta: dict) -> Board:
             f"{board.to_move} to move, meta says {meta['to_move']}"
         )
     return board
+
+
+def game_move(clip: torch.Tensor) -> Move | str:
+    """The move played between the two frames of a test clip uint8 [2, 3, S, S], read by the
+    pixel reader (a point, ``None`` for a pass, ``"unknown"`` when no single new stone)."""
+    before, after = (read_board(f.permute(1, 2, 0).numpy()).grid for f in clip)
+    return move_between(before, after)
 
 
 def action_value(move: Move, oracle: dict) -> float:
@@ -52,12 +67,20 @@ class MoveScores:
     legal: int = 0
     best: int = 0
     value: float = 0.0
+    passes: int = 0
+    played_n: int = 0
+    played: int = 0
 
-    def add(self, board: Board, move: Move, oracle: dict) -> None:
+    def add(self, board: Board, move: Move, oracle: dict, played: Move | str = "unknown") -> None:
+        """``played``: the game's move at this position (``"unknown"`` when it cannot be read)."""
         self.n += 1
         self.legal += move is None or board.is_legal(move)
         self.best += to_vertex(move).upper() == oracle["best"].upper()
         self.value += action_value(move, oracle)
+        self.passes += move is None
+        if played != "unknown":
+            self.played_n += 1
+            self.played += move == played
 
     def as_dict(self) -> dict[str, float]:
         n = max(self.n, 1)
@@ -66,4 +89,7 @@ class MoveScores:
             "legal_pct": 100 * self.legal / n,
             "best_action_acc_pct": 100 * self.best / n,
             "action_value_pct": 100 * self.value / n,
+            "pass_pct": 100 * self.passes / n,
+            "game_move_positions": self.played_n,
+            "game_move_acc_pct": 100 * self.played / max(self.played_n, 1),
         }

@@ -27,7 +27,7 @@ import torch
 from videoworld.evaluate.agent import VideoWorldAgent, _require, class_to_move, load_ldm
 from videoworld.evaluate.arena import GameResult, run_arena, save_results, summarise
 from videoworld.evaluate.elo import DEFAULT_ANCHOR, fit_elo
-from videoworld.evaluate.go_metrics import MoveScores, board_of
+from videoworld.evaluate.go_metrics import MoveScores, board_of, game_move
 from videoworld.evaluate.players import RandomPlayer
 
 # Arena games are scored by area with every stone on the board counted alive (no dead-stone
@@ -140,16 +140,20 @@ class GoEvalModule(L.LightningModule):
     def _positions(self, batch: dict, batch_idx: int) -> None:
         frames = batch["frames"]  # [B, 2, 3, S, S] uint8: x_t and the true x_{t+1}
         boards = [board_of(m) for m in batch["meta"]]
+        played = [game_move(clip) for clip in frames]  # evaluation may read the true next frame
         for name, agent in self.agents.items():
             out = agent.propose(frames[:, 0])
-            for board, meta, idx in zip(boards, batch["meta"], out["logits"].argmax(-1).tolist()):
-                self.scores[name].add(board, class_to_move(idx, board.size), meta["oracle"])
+            moves = [
+                class_to_move(i, b.size) for b, i in zip(boards, out["logits"].argmax(-1).tolist())
+            ]
+            for board, meta, move, real in zip(boards, batch["meta"], moves, played):
+                self.scores[name].add(board, move, meta["oracle"], real)
             if name == "videoworld" and batch_idx == 0:
                 n = self.hparams.strip_size
                 gen = (out["next_frame"][:n].clamp(0, 1) * 255).round().byte()
                 self.strip = [frames[:n, 0], frames[:n, 1], gen]
-        for board, meta in zip(boards, batch["meta"]):
-            self.scores["random"].add(board, self._random.genmove(board), meta["oracle"])
+        for board, meta, real in zip(boards, batch["meta"], played):
+            self.scores["random"].add(board, self._random.genmove(board), meta["oracle"], real)
 
     def pairings(self) -> list[tuple[dict, dict]]:
         pairs = [

@@ -46,6 +46,8 @@ def go_table(results: dict) -> list[str]:
         "Legal % (games)",
         "Action-Value %",
         "Best-Action Acc %",
+        "Game move %",
+        "Pass %",
         "Elo (95% CI)",
         *[f"wins vs {o}" for o in opponents],
     ]
@@ -69,6 +71,8 @@ def go_table(results: dict) -> list[str]:
             _fmt(legal_play.get(name)),
             _fmt(off.get("action_value_pct")),
             _fmt(off.get("best_action_acc_pct")),
+            _fmt(off.get("game_move_acc_pct")),
+            _fmt(off.get("pass_pct")),
             elo_s,
             *wins,
         ]
@@ -138,6 +142,10 @@ def write_go_report(results: dict, strip: list[torch.Tensor], path: Path) -> Pat
         "`final_score` on the winner. Elo: maximum likelihood over all non-void games, GNU Go "
         "level 10 anchored at 1800 (a documented, reproducible anchor; the paper anchors "
         "KataGo-human-9d at 2700, so absolute values are not comparable).",
+        "",
+        "Game move %: the share of test positions where the agent's move is the one played in the "
+        "game (read off the true next frame), i.e. the IDM's accuracy given the AR's generated "
+        "frame and codes. Pass %: the share of its offline proposals that are a pass.",
         "",
         "![metrics](report_metrics.png)",
         "",

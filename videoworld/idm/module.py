@@ -11,6 +11,11 @@ The codes come in as LDM code ids and are turned into FSQ code vectors through a
 the whole implicit codebook (``[prod(levels), len(levels)]``, a persistent buffer), built from the
 LDM's own ``ids_to_codes`` when fitting with ``ldm_ckpt`` (in ``setup``), else from ``fsq_levels``;
 the checkpoint of the IDM therefore needs no LDM at inference.
+
+With ``ar_ckpt`` (Go) the frozen AR model's generated next frame and codes replace the true ones in
+``generated_fraction`` of every training batch, so that closed-loop inputs are in distribution
+(issue 7's fine-tuning option), and validation also reports ``move_accuracy_generated``: the
+move accuracy given the AR's generated frame and codes (:mod:`videoworld.idm.generated`).
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import torch.nn.functional as F
 from einops import rearrange
 from torchmetrics import Metric
 
+from videoworld.idm.generated import GeneratedInputs
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
 
 GRIPPER = 6  # index of the gripper in the 7-D action
@@ -65,6 +71,8 @@ class IDMModule(L.LightningModule):
     Go: ``predict_move`` gives logits over ``board_size**2 + 1`` moves. Robot: ``predict_action``
     gives the 7-D relative action (gripper as +-1). Trained on a small labelled subset
     (:class:`videoworld.idm.data.IDMData`); validation writes ``idm_metrics.json`` in the run folder.
+    ``ar_ckpt`` / ``generated_fraction``: Go only, the share of each training batch whose next
+    frame and codes come from that frozen AR model (see the module docstring; 0 = scored only).
     """
 
     def __init__(
@@ -82,11 +90,19 @@ class IDMModule(L.LightningModule):
         gripper_loss: Literal["bce", "mse"] = "bce",
         reader_baseline: bool = True,
         coord_channels: bool = False,
+        ar_ckpt: Path | None = None,
+        generated_fraction: float = 0.5,
     ) -> None:
         super().__init__()
+        if not 0.0 <= generated_fraction <= 1.0:
+            raise ValueError(f"generated_fraction={generated_fraction} must be in [0, 1]")
+        if ar_ckpt is not None and domain != "go":
+            raise ValueError("ar_ckpt (generated inputs) is for the Go IDM: set it null")
         self.save_hyperparameters()
         # a str, not a Path, so that checkpoints load with torch.load(weights_only=True)
         self.hparams["ldm_ckpt"] = None if ldm_ckpt is None else str(ldm_ckpt)
+        self.hparams["ar_ckpt"] = None if ar_ckpt is None else str(ar_ckpt)
+        self._generated: GeneratedInputs | None = None
         self.out_dim = board_size * board_size + 1 if domain == "go" else GRIPPER + 1
         table = fsq_code_table(fsq_levels)  # replaced by the LDM's own table in setup("fit")
         self.register_buffer("code_table", table)
@@ -99,7 +115,7 @@ class IDMModule(L.LightningModule):
             coord_channels=coord_channels,
         )
         if domain == "go":
-            self.acc, self.reader_acc = _Sums(1), _Sums(1)
+            self.acc, self.reader_acc, self.gen_acc = _Sums(1), _Sums(1), _Sums(1)
         else:
             self.sq_err, self.grip_acc = _Sums(GRIPPER + 1), _Sums(1)
         self.val_loss = _Sums(1)
@@ -110,6 +126,8 @@ class IDMModule(L.LightningModule):
         """Before fitting, take the code table (and FSQ levels) from the LDM checkpoint, so the
         IDM reads codes exactly as the LDM wrote them. Building the module needs no LDM (configs
         build anywhere); fitting does."""
+        if stage == "fit" and self.hparams.ar_ckpt is not None and self._generated is None:
+            self._generated = GeneratedInputs(self.hparams.ar_ckpt)
         path = self.hparams.ldm_ckpt
         if stage != "fit" or path is None:
             return
@@ -223,12 +241,19 @@ class IDMModule(L.LightningModule):
         grip = F.binary_cross_entropy_with_logits(out[:, GRIPPER], (act[:, GRIPPER] > 0).float())
         return cont + grip
 
-    def _outputs(self, batch: dict[str, Any]) -> torch.Tensor:
+    def _outputs(self, batch: dict[str, Any], generated: int = 0) -> torch.Tensor:
+        """Outputs for a batch; its first ``generated`` rows get the AR's next frame and codes."""
         frames = batch["frames"]  # uint8 [B, 2, 3, S, S]: x_t, x_{t+1}
-        return self(frames[:, 1], batch["codes"], frames[:, 0])
+        nxt, codes = frames[:, 1], batch["codes"]
+        if generated and self._generated is not None:
+            g_next, g_codes = self._generated(batch["__key__"][:generated], frames[:generated, 0])
+            nxt = torch.cat([g_next, nxt[generated:]])
+            codes = torch.cat([g_codes.to(codes.dtype), codes[generated:]])
+        return self(nxt, codes, frames[:, 0])
 
     def training_step(self, batch: dict[str, Any], batch_idx: int) -> torch.Tensor:
-        loss = self._loss(self._outputs(batch), batch)
+        k = round(self.hparams.generated_fraction * batch["frames"].shape[0])  # shuffled rows
+        loss = self._loss(self._outputs(batch, k if self._generated is not None else 0), batch)
         self.log("train/loss", loss, prog_bar=True, batch_size=batch["frames"].shape[0])
         value = loss.item()
         self._train_loss = [self._train_loss[0] if self._train_loss else value, value]
@@ -242,6 +267,9 @@ class IDMModule(L.LightningModule):
         if self.hparams.domain == "go":
             hit = out.argmax(-1) == batch["move"]
             self.acc.update(hit.float()[:, None])
+            if self._generated is not None:
+                gen = self._outputs(batch, generated=out.shape[0])
+                self.gen_acc.update((gen.argmax(-1) == batch["move"]).float()[:, None])
             read = self._reader(batch["frames"])
             if read is not None:
                 self.reader_acc.update((read.to(out.device) == batch["move"]).float()[:, None])
@@ -277,11 +305,14 @@ class IDMModule(L.LightningModule):
                 self.reader_acc.compute().item() if self.reader_acc.n.item() else None
             )
             self.log("val/move_acc", val["move_accuracy_true_next_frame"])
+            if self.gen_acc.n.item():
+                val["move_accuracy_generated"] = self.gen_acc.compute().item()
+                self.log("val/move_acc_generated", val["move_accuracy_generated"])
             if self._reader_note is not None:
                 val["reader_note"] = self._reader_note
             if val["reader_accuracy"] is not None:
                 self.log("val/reader_acc", val["reader_accuracy"])
-            metrics = (self.acc, self.reader_acc)
+            metrics = (self.acc, self.reader_acc, self.gen_acc)
         else:
             mse = self.sq_err.compute()
             names = (*CONTINUOUS_NAMES, "gripper")

@@ -32,6 +32,24 @@ from vector_quantize_pytorch import FSQ
 from videoworld.ldm.blocks import CausalConv3d, Encoder, FrameNorm, ResBlock
 
 
+def step_batchnorm(bn: nn.BatchNorm1d, z: Tensor) -> Tensor:
+    """BatchNorm of ``z [B, h, d]`` with statistics per step and channel over the batch only (never
+    over steps); ``bn`` holds ``H * d`` channels and a clip of ``h <= H`` steps uses the first
+    ``h * d`` (views of the running statistics, so they update in place)."""
+    b, h, d = z.shape
+    n = h * d
+    return F.batch_norm(
+        z.reshape(b, n),
+        bn.running_mean[:n],
+        bn.running_var[:n],
+        bn.weight[:n],
+        bn.bias[:n],
+        bn.training,
+        bn.momentum,
+        bn.eps,
+    ).reshape(z.shape)
+
+
 class QueryFormer(nn.Module):
     """H learnable queries; query h cross-attends to the features of frames 0..h only, keys carrying
     a learned image position embedding (row x column, plus the frame index), then an MLP
@@ -125,18 +143,7 @@ class QueryFormer(nn.Module):
         if self.code_norm is not None:
             z = self.code_norm(z) * self.code_gain
         if self.code_bn is not None:
-            n = h * z.shape[-1]  # the first h steps' statistics (views: updated in place)
-            bn = self.code_bn
-            z = F.batch_norm(
-                z.reshape(b, n),
-                bn.running_mean[:n],
-                bn.running_var[:n],
-                bn.weight[:n],
-                bn.bias[:n],
-                self.training,
-                bn.momentum,
-                bn.eps,
-            ).reshape(z.shape)
+            z = step_batchnorm(self.code_bn, z)
         return z
 
 
@@ -240,6 +247,10 @@ class LatentDynamicsModel(nn.Module):
         first_frame_skip: add the first frame's pixels to every reconstructed frame (not in
             Alg. 1, where the decoder redraws frame 0 from its features; the codes stay the only
             route for the future frames, so the bottleneck is unchanged).
+        fsq_batchnorm: BatchNorm (statistics per step h, over the batch) between FSQ's
+            ``project_in`` and its tanh bound (not in Alg. 1): every FSQ dimension then spreads over
+            its levels instead of a few bins; ``code_batchnorm`` normalises the C-wide z before the
+            projection, which leaves the scale of the ``len(levels)`` projected dims free.
     """
 
     def __init__(
@@ -263,6 +274,7 @@ class LatentDynamicsModel(nn.Module):
         change_only: bool = False,
         first_frame_skip: bool = False,
         code_map: bool = False,
+        fsq_batchnorm: bool = False,
     ) -> None:
         super().__init__()
         channels, levels = list(channels), list(levels)
@@ -291,6 +303,7 @@ class LatentDynamicsModel(nn.Module):
             change_only=change_only,
         )
         self.fsq = FSQ(levels=levels, dim=dim)
+        self.fsq_bn = nn.BatchNorm1d(H * len(levels)) if fsq_batchnorm else None
         self.decoder = Decoder(
             channels,
             patch,
@@ -321,8 +334,13 @@ class LatentDynamicsModel(nn.Module):
 
     def quantize(self, z: Tensor) -> tuple[Tensor, Tensor]:
         """z [B, H, C] -> (quantised z projected back to C, ids [B, H] long)."""
-        zq, ids = self.fsq(z.float())
-        return zq, ids.long()
+        if self.fsq_bn is None:
+            zq, ids = self.fsq(z.float())
+            return zq, ids.long()
+        # FSQ's own steps, with a per-step BatchNorm between project_in and the bound
+        u = step_batchnorm(self.fsq_bn, self.fsq.project_in(z.float()))
+        codes = self.fsq.quantize(u)
+        return self.fsq.project_out(codes), self.fsq.codes_to_indices(codes).long()
 
     def decode(self, zq: Tensor, first_f: Tensor, first_frame: Tensor | None = None) -> Tensor:
         """zq [B, H, C], first_f [B, C, h', w'] -> reconstruction [B, 1+H, 3, S, S]. With

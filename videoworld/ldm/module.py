@@ -52,8 +52,8 @@ class LDMModule(L.LightningModule):
         image_size: frame side in pixels; must equal the shards' image size.
         patch, channels, levels, kt, res_blocks, mid_dilations, heads, decoder_pe, temporal_cumsum,
             change_values, code_gain, code_batchnorm, change_reference, change_only, value_pe,
-            first_frame_skip, code_map: the network, see
-            :class:`~videoworld.ldm.model.LatentDynamicsModel` (the last ten are
+            first_frame_skip, code_map, fsq_batchnorm: the network, see
+            :class:`~videoworld.ldm.model.LatentDynamicsModel` (the last eleven are
             deviations from Alg. 1, off by default; ``docs/ARCHITECTURE.md`` says why).
         l1_weight: weight of an extra L1 term (the release adds L1 + LPIPS + GAN; 0 = the
             paper's MSE only; LPIPS and GAN are not implemented: no downloadable weights here).
@@ -87,6 +87,7 @@ class LDMModule(L.LightningModule):
         value_pe: bool = False,
         first_frame_skip: bool = False,
         code_map: bool = False,
+        fsq_batchnorm: bool = False,
         l1_weight: float = 0.0,
         lr: float = 2e-3,
         weight_decay: float = 0.01,
@@ -119,6 +120,7 @@ class LDMModule(L.LightningModule):
             value_pe=value_pe,
             first_frame_skip=first_frame_skip,
             code_map=code_map,
+            fsq_batchnorm=fsq_batchnorm,
         )
         self._evidence: Evidence | None = None
 
