@@ -84,6 +84,17 @@ def test_missing_ldm_checkpoint_says_what_to_run(tmp_path):
         IDMModule(ldm_ckpt=tmp_path / "nope.ckpt", hidden=32).setup("fit")
 
 
+def test_generated_inputs_fail_clearly(tmp_path):
+    """A missing AR checkpoint names its make target; the robot IDM refuses ar_ckpt; the fraction
+    must be a share."""
+    with pytest.raises(FileNotFoundError, match="make ar"):
+        IDMModule(ar_ckpt=tmp_path / "nope.ckpt", hidden=32).setup("fit")
+    with pytest.raises(ValueError, match="Go IDM"):
+        IDMModule(domain="robot", ar_ckpt=tmp_path / "ar.ckpt", hidden=32)
+    with pytest.raises(ValueError, match="generated_fraction"):
+        IDMModule(generated_fraction=1.5, hidden=32)
+
+
 def test_reader_move_from_grids():
     before = np.zeros((9, 9), np.int8)
     before[4, 4] = 1

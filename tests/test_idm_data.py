@@ -242,3 +242,20 @@ def test_label_curve_writes_png(idm_root, tmp_path, monkeypatch):
     curve = json.loads((out / "label_curve.json").read_text())
     assert [p["labelled_samples"] for p in curve["points"]] == [2 * PLIES, 6 * PLIES]
     assert (out / "label_curve.png").stat().st_size > 0
+
+
+def test_label_curve_keeps_the_callers_upstream_checkpoints(tmp_path, monkeypatch):
+    """Each fraction's fit runs under its own VW_RUNS, so the LDM and AR checkpoints are resolved
+    beforehand with the caller's; an explicit override wins."""
+    from videoworld.idm.label_curve import _upstream_ckpts
+
+    monkeypatch.setenv("VW_RUNS", str(tmp_path))
+    got = _upstream_ckpts("configs/idm.yaml", [])
+    assert got == [
+        "--model.init_args.ldm_ckpt",
+        str(tmp_path / "go/ldm/checkpoints/best.ckpt"),
+        "--model.init_args.ar_ckpt",
+        str(tmp_path / "go/ar/checkpoints/best.ckpt"),
+    ]
+    kept = _upstream_ckpts("configs/idm.yaml", ["--model.init_args.ar_ckpt", "null"])
+    assert kept == got[:2]

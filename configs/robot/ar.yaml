@@ -1,4 +1,4 @@
-# ar (robot), CPU default: K = 6 steps of [instruction] <im_start> [16 tokens] <im_end>
+# ar (robot), CPU default: K = 3 steps of [instruction] <im_start> [64 tokens] <im_end>
 # (<act_start> [H codes] <act_end> per step unless ldm: none); words = every word of the training
 # phrasings of videoworld/envs/tasks.py (held-out phrasings' new words map to <unk>).
 seed_everything: 0
@@ -27,8 +27,8 @@ trainer:
 model:
   class_path: videoworld.ar.module.ARModule
   init_args:
-    model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 192}
-    layout: {domain: robot, frame_vocab: 1000, code_vocab: 1000, H: 9, grid: [4, 4], steps: 6, max_words: 10, words: [block, blue, button, by, close, closed, down, drawer, green, handle, in, it, led, left, light, lightbulb, move, "off", "on", open, pink, press, pull, push, pushing, red, right, switch, the, to, turn, up, yellow]}
+    model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 256}
+    layout: {domain: robot, frame_vocab: 1000, code_vocab: 4096, H: 9, grid: [8, 8], steps: 3, max_words: 10, words: [block, blue, button, by, close, closed, down, drawer, green, handle, in, it, led, left, light, lightbulb, move, "off", "on", open, pink, press, pull, push, pushing, red, right, switch, the, to, turn, up, yellow]}
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
     predict: codes+video
     ldm: codes

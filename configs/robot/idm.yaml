@@ -25,7 +25,7 @@ model:
   init_args:
     domain: robot
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/robot/ldm/checkpoints/best.ckpt"
-    fsq_levels: [8, 5, 5, 5]  # fallback only: the LDM checkpoint's levels win
+    fsq_levels: [4, 4, 4, 4, 4, 4]  # fallback only: the LDM checkpoint's levels win
     gripper_loss: bce        # gripper as open/close classification; mse = the paper's all-MSE
     stack_current: true      # x_t stacked before x_{t+1}: 6 input channels
     coord_channels: false    # CoordConv maps (not in the paper; no gain measured at 200 steps)

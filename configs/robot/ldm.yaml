@@ -1,6 +1,7 @@
 # LDM (supplement Alg. 1), robot CPU default: 64 px static-camera clips of 1+H = 10 frames (H = 9,
-# the release's CALVIN config), patch-8 embedding, 64 channels, FSQ [8,5,5,5] (1000 codes: the robot
-# AR config's code_vocab). Same deviations from Table A.1 as configs/ldm.yaml for a short CPU run.
+# the release's CALVIN config), patch-8 embedding, 64 channels, FSQ [4,4,4,4,4,4] (4096 codes: the
+# robot AR configs' code_vocab). The same deviations from Alg. 1 and Table A.1 as configs/ldm.yaml
+# (found on Go; their reasons are general: docs/ARCHITECTURE.md "LDM stage").
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -34,15 +35,23 @@ model:
     image_size: 64
     patch: 8
     channels: [64]
-    levels: [8, 5, 5, 5]
+    levels: [4, 4, 4, 4, 4, 4]
     kt: 3
     res_blocks: 1
-    mid_dilations: [1, 2]
+    mid_dilations: []
     heads: 4
     decoder_pe: true
     temporal_cumsum: true
+    change_values: true
+    code_batchnorm: true
+    change_reference: previous
+    change_only: true
+    value_pe: true
+    first_frame_skip: true
+    code_map: true
+    fsq_batchnorm: true
     l1_weight: 0.0
-    lr: 2.0e-3
+    lr: 3.0e-3
     weight_decay: 0.01
     betas: [0.9, 0.99]
     warmup_steps: 100

@@ -4,7 +4,8 @@ The paper's point (supplement A) is that the IDM needs few labels because the LD
 predicted frame already carry the change. This script trains one IDM per fraction with the same
 config and steps (``videoworld fit``, each run in ``<out>/f<fraction>/``, chosen subsets nested:
 see :func:`videoworld.idm.data.labelled_groups`), then writes ``<out>/label_curve.json`` and
-``<out>/label_curve.png`` (Go: move accuracy given the true next frame; robot: mean MSE of the
+``<out>/label_curve.png`` (Go: move accuracy given the true next frame, and given the AR's
+generated frame and codes when the config has ``ar_ckpt``; robot: mean MSE of the
 continuous dims and gripper accuracy, against the fraction, annotated with the labelled samples).
 
 Run: ``videoworld idm label-curve --config configs/idm.yaml --fractions 0.01 0.05 0.2 1.0``
@@ -40,6 +41,20 @@ def _data_args(config: str, overrides: Sequence[str]) -> dict[str, Any]:
     return args
 
 
+def _upstream_ckpts(config: str, overrides: Sequence[str]) -> list[str]:
+    """``--model.init_args.<k>_ckpt`` overrides holding the config's upstream checkpoints resolved
+    with the caller's ``$VW_RUNS`` (each fit runs with ``VW_RUNS`` pointing at its own folder)."""
+    from omegaconf import OmegaConf
+
+    model = OmegaConf.to_container(OmegaConf.load(config), resolve=True)["model"]["init_args"]
+    out = []
+    for key in ("ldm_ckpt", "ar_ckpt"):
+        flag = f"--model.init_args.{key}"
+        if model.get(key) is not None and not any(o.split("=")[0] == flag for o in overrides):
+            out += [flag, str(Path(model[key]).resolve())]
+    return out
+
+
 def run_fraction(config: str, fraction: float, run_root: Path, overrides: Sequence[str]) -> dict:
     """Train one IDM with ``label_fraction=fraction`` under ``run_root``; return its metrics."""
     from videoworld.cli import main as cli_main
@@ -48,6 +63,7 @@ def run_fraction(config: str, fraction: float, run_root: Path, overrides: Sequen
     data_args = {**_data_args(config, overrides), "label_fraction": fraction, "label_games": None}
     labelled = IDMData(**data_args).labelled_subset()["summary"]["labelled_samples"]
     batch = min(int(data_args.get("batch_size", 32)), labelled)  # tiny subsets: smaller batches
+    upstream = _upstream_ckpts(config, overrides)
     previous = os.environ.get("VW_RUNS")
     os.environ["VW_RUNS"] = str(run_root)
     try:
@@ -57,6 +73,7 @@ def run_fraction(config: str, fraction: float, run_root: Path, overrides: Sequen
                 "--config",
                 config,
                 *overrides,
+                *upstream,
                 "--data.init_args.label_fraction",
                 str(fraction),
                 "--data.init_args.label_games",
@@ -88,6 +105,9 @@ def plot(points: list[dict], path: Path) -> None:
     if domain == "go":
         ys = [p["move_accuracy"] for p in points]
         ax.plot(fracs, ys, "o-", label="IDM (true next frame + LDM codes)")
+        gen = [p.get("move_accuracy_generated") for p in points]
+        if all(g is not None for g in gen):
+            ax.plot(fracs, gen, "s--", label="IDM (AR-generated frame + codes)")
         reader = [p.get("reader_accuracy") for p in points]
         if reader[0] is not None:
             ax.axhline(reader[0], ls="--", c="grey", label="pixel reader (no labels)")
@@ -150,6 +170,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "videoworld idm label-cu
         }
         if record["domain"] == "go":
             point["move_accuracy"] = val["move_accuracy_true_next_frame"]
+            point["move_accuracy_generated"] = val.get("move_accuracy_generated")
             point["reader_accuracy"] = val.get("reader_accuracy")
         else:
             point["mse_continuous_mean"] = val["mse_continuous_mean"]

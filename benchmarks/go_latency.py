@@ -1,0 +1,80 @@
+"""Move latency of the VideoWorld Go engine against GNU Go level 10's time per move (issue 8).
+
+Both engines answer ``genmove`` on the same test positions (the first ``--positions`` of
+``data/go/frames/test``, rebuilt from their ``meta.json`` history). VideoWorld's time is one
+``VideoWorldPlayer.genmove``: it renders, tokenizes, generates and runs the IDM, and retries
+illegal proposals. GNU Go's time is one GTP ``genmove`` after the history was replayed with
+``play``. Prints p50 / p95 in milliseconds. Run after ``make all``::
+
+    .venv/bin/python -m benchmarks.go_latency --positions 40 --threads 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import webdataset as wds
+from sgfmill import common
+
+from benchmarks.ar_generate import percentile
+from videoworld.data.shards import list_shards
+from videoworld.evaluate.agent import VideoWorldPlayer
+from videoworld.evaluate.go_metrics import board_of
+from videoworld.evaluate.players import GTPPlayer
+
+
+def test_metas(split_dir: Path, n: int) -> list[dict]:
+    out = []
+    for shard in list_shards(split_dir):
+        for sample in wds.WebDataset(str(shard), shardshuffle=False):
+            out.append(json.loads(sample["meta.json"]))
+            if len(out) == n:
+                return out
+    if not out:
+        raise FileNotFoundError(f"no test positions in {split_dir}: run 'make data' first")
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--positions", type=int, default=40)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--config", default="configs/eval.yaml")
+    parser.add_argument("--data", type=Path, default=Path("data/go/frames/test"))
+    args = parser.parse_args()
+    metas = test_metas(args.data, args.positions)
+
+    player = VideoWorldPlayer(config=args.config, threads=args.threads)
+    player.genmove(board_of(metas[0]))  # warm-up (first-call allocations)
+    ours = []
+    for meta in metas:
+        t0 = time.perf_counter()
+        player.genmove(board_of(meta))
+        ours.append((time.perf_counter() - t0) * 1e3)
+
+    gnugo = GTPPlayer(level=10)
+    theirs = []
+    try:
+        for meta in metas:
+            gnugo.reset(9, meta.get("komi", 7.5))
+            colour = "b"
+            for vertex in meta["history"]:
+                gnugo.observe(colour, common.move_from_vertex(vertex.lower(), 9))
+                colour = "w" if colour == "b" else "b"
+            t0 = time.perf_counter()
+            gnugo.engine.genmove(meta["to_move"])
+            theirs.append((time.perf_counter() - t0) * 1e3)
+    finally:
+        gnugo.close()
+    for name, ms in (("VideoWorld engine", ours), ("GNU Go level 10", theirs)):
+        print(
+            f"{name}: p50 {percentile(ms, 50):.1f} ms, p95 {percentile(ms, 95):.1f} ms per move "
+            f"over {len(ms)} test positions ({args.threads} torch threads for VideoWorld)"
+        )
+
+
+if __name__ == "__main__":
+    main()
