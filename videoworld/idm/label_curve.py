@@ -132,7 +132,7 @@ def plot(points: list[dict], path: Path) -> None:
             fontsize=7,
         )
     ax.set_xscale("log")
-    ax.set_xlabel("fraction of labelled train games / episodes (numbers: labelled samples)")
+    ax.set_xlabel("labelled share of train games / episodes (numbers: samples)")
     ax.legend(loc="lower right", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
