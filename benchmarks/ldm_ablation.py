@@ -24,6 +24,7 @@ import argparse
 import json
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -105,6 +106,37 @@ def evaluate(model: LatentDynamicsModel, val: torch.Tensor, H: int, size: int) -
     }
 
 
+@torch.no_grad()
+def misses(model: LatentDynamicsModel, val: torch.Tensor, size: int) -> dict:
+    """Where the reconstructions go wrong, read point by point: per step h, how the changed
+    points read (``"prev>true>pred"`` counts, 0 empty / 1 black / 2 white), and for frame 1 the
+    share of clips with a capture and how many of them are right."""
+    reader = get_renderer(size)
+    model.eval()
+    rec = torch.cat([model(to_float(val[i : i + 50]))[0] for i in range(0, len(val), 50)])
+    model.train()
+    rec_u = ((rec.clamp(-1, 1) + 1) * 127.5).round().to(torch.uint8)
+
+    def grid(t: torch.Tensor) -> np.ndarray:
+        return reader.read_many(rearrange(t, "b c y x -> b y x c").numpy())
+
+    out: dict = {"per_step": {}}
+    for h in range(1, val.shape[1]):
+        prev, true, pred = grid(val[:, h - 1]), grid(val[:, h]), grid(rec_u[:, h])
+        changed = prev != true
+        keys = [f"{a}>{b}>{c}" for a, b, c in zip(prev[changed], true[changed], pred[changed])]
+        out["per_step"][h] = dict(sorted(Counter(keys).items(), key=lambda kv: -kv[1]))
+        if h == 1:
+            ok = (pred == true).all(axis=(1, 2))
+            capture = ((prev != 0) & (true == 0)).any(axis=(1, 2))
+            out["frame1_right"] = round(float(ok.mean()), 4)
+            out["clips_with_capture"] = round(float(capture.mean()), 4)
+            out["right_among_captures"] = (
+                round(float(ok[capture].mean()), 4) if capture.any() else None
+            )
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--config", type=Path, default=ROOT / "configs/ldm.yaml")
@@ -123,6 +155,10 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="FSQ's projections and tanh bound without the rounding (what the rounding costs)",
     )
+    p.add_argument(
+        "--misses", action="store_true", help="at the end, print where the reconstructions fail"
+    )
+    p.add_argument("--ckpt", type=Path, default=None, help="score an LDM checkpoint, no training")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
@@ -136,6 +172,14 @@ def main(argv: list[str] | None = None) -> None:
     train = load_clips(args.data / "train", args.train_clips, 1 + H)
     val = load_clips(args.data / "val", args.val_clips, 1 + H)
     model = LatentDynamicsModel(**kw)
+    if args.ckpt:  # the checkpoint's own network; --steps is ignored
+        from videoworld.ldm.module import LDMModule
+
+        model = LDMModule.load_from_checkpoint(args.ckpt, map_location="cpu").model
+        H, size = model.H, model.image_size
+        print(json.dumps({"ckpt": str(args.ckpt)} | evaluate(model, val, H, size)), flush=True)
+        print(json.dumps({"misses": misses(model, val, size)}), flush=True)
+        return
     if args.no_fsq:
         model.quantize = lambda z: (z, torch.zeros(z.shape[:2], dtype=torch.long))
     if args.no_round:
@@ -182,6 +226,9 @@ def main(argv: list[str] | None = None) -> None:
             else:
                 out |= evaluate(model, val, H, size)
             print(json.dumps(out), flush=True)
+
+    if args.misses:
+        print(json.dumps({"misses": misses(model, val, size)}), flush=True)
 
 
 if __name__ == "__main__":

@@ -44,9 +44,10 @@
 # fsq_batchnorm the paper's levels are no better at 1000 steps (53.0% against 52.5%).
 # This config in `make all` (3000 steps, 512 val clips, 2026-12-14, session 3): mse_ratio 0.544
 # (per step h 0.34-0.62), next board read right 71.5% (bar: 95%, NOT met; session 2's [8,5,5,5]
-# config: 0.784, 31.3%), distinct codes per step 93-102 (perplexity 61-79). The misses: 4.3% of the
-# clips capture stones and the captures are never drawn; 27% of the new stones are drawn too
-# faintly to read (all read as empty, none at a wrong point).
+# config: 0.784, 31.3%), distinct codes per step 93-102 (perplexity 61-79). The misses
+# (`benchmarks/ldm_ablation.py --ckpt runs/go/ldm/checkpoints/best.ckpt --val-clips 512`): 4.3% of
+# the clips capture stones and the captures are never drawn; 132 of 489 new stones (27%) are drawn
+# too faintly to read (all read as empty, none at a wrong point).
 seed_everything: 0
 trainer:
   accelerator: cpu

@@ -71,17 +71,18 @@ def test_move_scores_count_the_game_move_and_passes():
     """Game move % compares with the move the pixel reader sees between the real frames."""
     import torch
 
-    from videoworld.evaluate.go_metrics import MoveScores, game_move
+    from videoworld.evaluate.go_metrics import MoveScores
     from videoworld.go.render import get_renderer
+    from videoworld.idm.reader import reader_moves
 
     board = Board(9)
     before = board.grid.copy()
     board.play((2, 3), "b")
     renderer = get_renderer(64)
-    clip = torch.from_numpy(np.stack([renderer.render(before), renderer.render(board.grid)]))
-    clip = clip.permute(0, 3, 1, 2).contiguous()
-    assert game_move(clip) == (2, 3)
-    assert game_move(clip[[0, 0]]) is None  # no change: a pass
+    frames = torch.from_numpy(np.stack([renderer.render(before), renderer.render(board.grid)]))
+    frames = frames.permute(0, 3, 1, 2).contiguous()
+    assert reader_moves(frames[:1], frames[1:]).tolist() == [2 * 9 + 3]  # what eval reads
+    assert reader_moves(frames[:1], frames[:1]).tolist() == [81]  # no change: a pass
     scores = MoveScores()
     oracle = {"best": "D7", "top_moves": [["D7", 10.0]]}
     empty = Board(9)

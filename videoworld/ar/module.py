@@ -253,7 +253,8 @@ class ARModule(L.LightningModule):
         was_training = self.training
         self.eval()
         prefix = self.layout.prefix(rearrange(tokens_xt.to(self.device).long(), "b h w -> b (h w)"))
-        draft = self.layout.draft(tokens_xt.to(self.device)) if speculative else None
+        greedy_cached = speculative and temperature <= 0 and use_cache  # where a guess is used
+        draft = self.layout.draft(tokens_xt.to(self.device)) if greedy_cached else None
         out = generate(
             self.net,
             prefix,

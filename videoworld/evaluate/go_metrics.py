@@ -18,11 +18,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
-
 from videoworld.evaluate.players import to_vertex
 from videoworld.go.board import Board, Move
-from videoworld.go.render import move_between, read_board
 
 
 def board_of(meta: dict) -> Board:
@@ -40,13 +37,6 @@ def board_of(meta: dict) -> Board:
             f"{board.to_move} to move, meta says {meta['to_move']}"
         )
     return board
-
-
-def game_move(clip: torch.Tensor) -> Move | str:
-    """The move played between the two frames of a test clip uint8 [2, 3, S, S], read by the
-    pixel reader (a point, ``None`` for a pass, ``"unknown"`` when no single new stone)."""
-    before, after = (read_board(f.permute(1, 2, 0).numpy()).grid for f in clip)
-    return move_between(before, after)
 
 
 def action_value(move: Move, oracle: dict) -> float:

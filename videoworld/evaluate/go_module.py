@@ -27,8 +27,9 @@ import torch
 from videoworld.evaluate.agent import VideoWorldAgent, _require, class_to_move, load_ldm
 from videoworld.evaluate.arena import GameResult, run_arena, save_results, summarise
 from videoworld.evaluate.elo import DEFAULT_ANCHOR, fit_elo
-from videoworld.evaluate.go_metrics import MoveScores, board_of, game_move
+from videoworld.evaluate.go_metrics import MoveScores, board_of
 from videoworld.evaluate.players import RandomPlayer
+from videoworld.idm.reader import UNREADABLE, reader_moves
 
 # Arena games are scored by area with every stone on the board counted alive (no dead-stone
 # removal), so GNU Go must not pass while its opponent's dead stones still stand:
@@ -140,7 +141,11 @@ class GoEvalModule(L.LightningModule):
     def _positions(self, batch: dict, batch_idx: int) -> None:
         frames = batch["frames"]  # [B, 2, 3, S, S] uint8: x_t and the true x_{t+1}
         boards = [board_of(m) for m in batch["meta"]]
-        played = [game_move(clip) for clip in frames]  # evaluation may read the true next frame
+        # the game's move, read off the true next frame (evaluation may): the IDM's reader baseline
+        played = [
+            "unknown" if c == UNREADABLE else class_to_move(c, b.size)
+            for b, c in zip(boards, reader_moves(frames[:, 0], frames[:, 1]).tolist())
+        ]
         for name, agent in self.agents.items():
             out = agent.propose(frames[:, 0])
             moves = [
