@@ -1,7 +1,7 @@
 """AR training throughput: tokens/s of a config's model, its share of the measured bf16 matmul
 peak, and the LightningModule's step time against a plain PyTorch loop on the same model and batch.
 
-    .venv/bin/python -m benchmarks.ar_train --config configs/ar.yaml --steps 20
+    .venv/bin/python -m benchmarks.ar_train --config configs/ar.yaml --steps 20 [--compile]
 """
 
 from __future__ import annotations
@@ -85,12 +85,17 @@ def main() -> None:
     parser.add_argument("--clip", type=float, default=1.0)
     parser.add_argument("--threads", type=int, default=0, help="0 = torch's default")
     parser.add_argument("--no-lightning", action="store_true", help="skip the Lightning comparison")
+    parser.add_argument(
+        "--compile",
+        action="store_true",
+        help="torch.compile the loss's transformer (model.compile)",
+    )
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
 
     torch.manual_seed(0)
-    module, data = module_from_config(args.config)
+    module, data = module_from_config(args.config, compile=args.compile)
     bs = args.batch_size or int(data.get("batch_size", 32))
     batch = random_batch(module, bs)
     tokens = bs * (module.layout.seq_len - 1)
@@ -103,6 +108,10 @@ def main() -> None:
     peak32 = matmul_peak(torch.float32)
     print(f"matmul peak: bf16 {peak / 1e9:.1f} GFLOP/s, fp32 {peak32 / 1e9:.1f} GFLOP/s")
 
+    if args.compile:
+        t0 = time.perf_counter()
+        plain_step_fn(module, batch, args.clip)()
+        print(f"torch.compile: first step {time.perf_counter() - t0:.1f} s")
     plain = timeit(plain_step_fn(module, batch, args.clip), args.steps, warmup=3)
     p_med = statistics.median(plain)
     flops = train_flops(module, bs)

@@ -39,7 +39,7 @@ sys.path.insert(0, str(ROOT))
 
 from videoworld.data.shards import decode_member, list_shards  # noqa: E402
 from videoworld.go.render import get_renderer  # noqa: E402
-from videoworld.ldm.model import LatentDynamicsModel  # noqa: E402
+from videoworld.ldm.model import LatentDynamicsModel, change_weighted_mse  # noqa: E402
 
 MODEL_KEYS = set(LatentDynamicsModel.__init__.__code__.co_varnames[1:])
 
@@ -159,6 +159,9 @@ def main(argv: list[str] | None = None) -> None:
         "--misses", action="store_true", help="at the end, print where the reconstructions fail"
     )
     p.add_argument("--ckpt", type=Path, default=None, help="score an LDM checkpoint, no training")
+    p.add_argument(
+        "--change-weight", type=float, default=None, help="default: the config's change_weight"
+    )
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
@@ -167,6 +170,7 @@ def main(argv: list[str] | None = None) -> None:
     init = yaml.safe_load(args.config.read_text())["model"]["init_args"]
     init.update(json.loads(args.overrides))
     lr = args.lr or float(init["lr"])
+    cw = float(init.get("change_weight", 0.0) if args.change_weight is None else args.change_weight)
     kw = {k: tuple(v) if isinstance(v, list) else v for k, v in init.items() if k in MODEL_KEYS}
     H, size = kw["H"], kw["image_size"]
     train = load_clips(args.data / "train", args.train_clips, 1 + H)
@@ -202,7 +206,12 @@ def main(argv: list[str] | None = None) -> None:
         return min(1.0, (step + 1) / 100) * max(0.05, cos)
 
     sched = torch.optim.lr_scheduler.LambdaLR(opt, schedule)
-    print(json.dumps({"model": kw, "lr": lr, "train": len(train), "val": len(val)}), flush=True)
+    print(
+        json.dumps(
+            {"model": kw, "lr": lr, "change_weight": cw, "train": len(train), "val": len(val)}
+        ),
+        flush=True,
+    )
     t0 = time.time()
     for step in range(1, args.steps + 1):
         u = train[torch.randint(0, len(train), (args.batch_size,))]
@@ -212,7 +221,7 @@ def main(argv: list[str] | None = None) -> None:
             rec = model.decode(moves(read_moves(u, size)), f[:, :, 0], x[:, 0])
         else:
             rec = model(x)[0]
-        loss = F.mse_loss(rec, x)
+        loss = change_weighted_mse(rec, x, cw)
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)

@@ -20,6 +20,7 @@ model:
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
     mover: idm
     max_retries: 8
+    resample_pass: true   # a proposed pass is resampled like an illegal move
     opponents: [random, gnugo-l1, gnugo-l5, gnugo-l10]
     ladder: [[random, gnugo-l1], [gnugo-l1, gnugo-l10], [gnugo-l5, gnugo-l10]]
     arena_workers: 2

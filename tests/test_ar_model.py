@@ -195,8 +195,27 @@ def test_robot_module_trains_and_generates_on_synthetic_steps():
     loss, logs = module.loss(batch)
     loss.backward()
     assert torch.isfinite(loss) and module.net.instr.weight.grad.abs().sum() > 0
+    assert {"acc_code_h1", "acc_code_h2"} <= logs.keys()  # per code step, averaged over the K steps
+    per_h = torch.stack([logs["acc_code_h1"], logs["acc_code_h2"]])
+    assert torch.isclose(per_h.mean(), logs["acc_code"])
+    with pytest.raises(ValueError, match="data.init_args.steps to 3"):
+        module.loss(dict(batch, tokens=torch.randint(0, 30, (4, 4, 2, 2, 2))))
     out = module.generate_step(batch["tokens"][:, :2], batch["codes"][:, :1], batch["instruction"])
     assert out["codes"].shape == (4, 2) and out["next_tokens"].shape == (4, 8)
+    plain = module.generate_step(
+        batch["tokens"][:, :2], batch["codes"][:, :1], batch["instruction"], speculative=False
+    )
+    assert all(torch.equal(out[k], plain[k]) for k in ("codes", "next_tokens"))
+    # a K-step history would generate past the positions of a K-step training sequence
+    with pytest.raises(ValueError, match="at most 2 steps"):
+        module.generate_step(batch["tokens"], batch["codes"][:, :2], batch["instruction"])
+    # the guess fills exactly the next image's frame slots, with the last image's ids
+    last = batch["tokens"][:, 1].flatten(1)
+    draft = module.layout.draft(last)
+    lay = module.layout
+    kinds = lay.kinds[lay.prefix_len : lay.prefix_len + lay.step_len]
+    assert torch.equal(draft >= 0, (kinds == FRAME).expand_as(draft))
+    assert torch.equal(draft[:, kinds == FRAME], last + module.vocab.frame_offset)
 
 
 @pytest.mark.parametrize("constrained", [True, False])

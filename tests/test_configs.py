@@ -83,3 +83,16 @@ def test_top_level_help_lists_commands():
 def test_unknown_command_fails_clearly():
     out = _cli("nonsense")
     assert out.returncode != 0 and "unknown command 'nonsense'" in out.stderr
+
+
+ROBOT_AR = [c for c in CONFIGS if "robot" in c.parts and c.stem.startswith("ar")]
+
+
+@pytest.mark.parametrize("config", ROBOT_AR, ids=[c.stem for c in ROBOT_AR])
+def test_robot_windows_match_the_layout_history(config):
+    """The data's window length must be the layout's K, or the first training step fails."""
+    import yaml
+
+    cfg = yaml.safe_load(config.read_text())
+    layout = cfg["model"]["init_args"]["layout"]
+    assert cfg["data"]["init_args"]["steps"] == layout["steps"], config

@@ -13,7 +13,7 @@ import yaml
 from tests.conftest import TINY_H, TINY_SIZE, repo_root
 from videoworld.ldm.data import LDMData
 from videoworld.ldm.evidence import REGION_NAMES, Evidence, move_region
-from videoworld.ldm.model import LatentDynamicsModel
+from videoworld.ldm.model import LatentDynamicsModel, change_weighted_mse
 from videoworld.ldm.module import LDMModule, warmup_decay
 
 
@@ -296,3 +296,23 @@ def test_bad_sizes_fail_clearly():
         LatentDynamicsModel(H=9, channels=(32,), mid_dilations=(1,))
     with pytest.raises(ValueError, match="change_reference"):
         LatentDynamicsModel(change_values=True, change_reference="last")
+
+
+def test_change_weighted_mse_counts_changed_pixels_more():
+    """Weight 0 is the paper's MSE; a weight > 0 puts more of the loss on pixels that differ from
+    the first frame (an error there costs more than the same error on a static pixel)."""
+    torch.manual_seed(0)
+    x = torch.rand(2, 3, 3, 8, 8)
+    recon = x + 0.1 * torch.randn_like(x)
+    assert torch.allclose(
+        change_weighted_mse(recon, x, 0.0), torch.nn.functional.mse_loss(recon, x)
+    )
+    x = torch.zeros(1, 2, 3, 4, 4)
+    x[:, 1, :, 0, 0] = 1.0  # one pixel changes between frame 0 and frame 1
+    on_change, elsewhere = x.clone(), x.clone()
+    on_change[:, 1, :, 0, 0] -= 0.5
+    elsewhere[:, 1, :, 3, 3] += 0.5
+    assert torch.isclose(
+        change_weighted_mse(on_change, x, 0.0), change_weighted_mse(elsewhere, x, 0.0)
+    )
+    assert change_weighted_mse(on_change, x, 10.0) > 5 * change_weighted_mse(elsewhere, x, 10.0)

@@ -1,12 +1,14 @@
 # ar (robot), CPU default: K = 3 steps of [instruction] <im_start> [64 tokens] <im_end>
 # (<act_start> [H codes] <act_end> per step unless ldm: none); words = every word of the training
 # phrasings of videoworld/envs/tasks.py (held-out phrasings' new words map to <unk>).
+# 1200 steps of batch 16 (19,200 windows, ~1.4 passes over the 13,524 training steps): the three
+# robot transformers share the 90-minute main-job budget with the closed-loop rollouts.
 seed_everything: 0
 trainer:
   accelerator: cpu
   precision: bf16-mixed
-  max_steps: 2000
-  val_check_interval: 250
+  max_steps: 1200
+  val_check_interval: 300
   check_val_every_n_epoch: null
   limit_val_batches: 20
   num_sanity_val_steps: 0
@@ -43,5 +45,5 @@ data:
     batch_size: 16
     num_workers: 0
     shuffle_buffer: 2000
-    steps: 6
+    steps: 3
     ldm: codes

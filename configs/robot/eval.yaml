@@ -1,8 +1,11 @@
 # Robot evaluation stage, CPU default (paper Sec. 4.3 / 5.3, Table 2): closed-loop rollouts of the
 # scripted expert, the action-supervised oracle, the video-only transformer and VideoWorld on the 12
-# tabletop tasks, at most 360 steps each, from seeds no training/val episode used. 100 rollouts per
-# task group and agent (17 per Push task, 50 per drawer task, 25 per light task): a standard error of
-# at most 5 points per group (the paper: 1000). `make eval DOMAIN=robot` / `videoworld eval robot`.
+# tabletop tasks, from seeds no training/val episode used. `make eval DOMAIN=robot` /
+# `videoworld eval robot`. Deviations for the 90-minute CPU main job (the paper: 1000 rollouts,
+# 360 steps): 24 rollouts per task group and agent (4 per Push task, 12 per drawer task, 6 per
+# light task: a standard error of at most 10 points per group; 100 per group would give 5 but
+# needs ~4x the time) and at most 180 steps, about twice the expert's longest episode (93 steps,
+# close_drawer). A learned agent's failed rollout runs to the limit, so the limit sets the cost.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -24,7 +27,7 @@ model:
     idm_ckpt: "${oc.env:VW_RUNS,runs}/robot/idm/checkpoints/best.ckpt"
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/robot/ldm/checkpoints/best.ckpt"
     tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/robot/tokenizer/checkpoints/best.ckpt"
-    max_steps: 360
+    max_steps: 180
     videos_per_group: 2
     temperature: 0.0
     report: "${oc.env:VW_RUNS,runs}/robot/report.md"
@@ -33,7 +36,7 @@ data:
   init_args:
     data_dir: "${oc.env:VW_DATA,data}/robot"
     rollouts_per_task: 10
-    rollouts_per_group: 100
-    rollouts_per_batch: 10
+    rollouts_per_group: 24
+    rollouts_per_batch: 12
     instruction_splits: [train, heldout]
     first_seed: 100000000

@@ -62,3 +62,13 @@ def as_dataclass(cls, value):
         if key in fields and isinstance(fields[key], list):
             fields[key] = tuple(fields[key])
     return cls(**fields)
+
+
+def check_history(k: int, steps: int, exact: bool) -> None:
+    """A robot batch's history length ``k`` against the layout's ``steps`` K (training windows
+    must have exactly K steps; a closed loop may feed fewer)."""
+    if k > steps or (exact and k != steps):
+        raise ValueError(
+            f"robot windows of {k} steps do not fit layout.steps={steps}: set "
+            f"data.init_args.steps to {steps} (the history length K of model.init_args.layout)"
+        )

@@ -67,17 +67,21 @@ class RMSNorm(nn.Module):
 
 
 def rope_tables(head_dim: int, max_len: int, base: float) -> torch.Tensor:
-    """Unit complex rotations [max_len, head_dim/2] of the rotary embedding (adjacent pairs)."""
+    """Rotations of the rotary embedding (adjacent pairs) as ``(cos, sin)``: [max_len, head_dim/2, 2]
+    float32."""
     inv = 1.0 / base ** (torch.arange(0, head_dim, 2, dtype=torch.float64) / head_dim)
     angles = torch.outer(torch.arange(max_len, dtype=torch.float64), inv)
-    return torch.polar(torch.ones_like(angles), angles).to(torch.complex64)
+    return torch.stack([angles.cos(), angles.sin()], -1).float()
 
 
 def apply_rope(x: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
     """Rotate ``x`` [..., T, head_dim] (q and k stacked in the leading dims) by the rotations of its
-    positions ``rot`` [T, head_dim/2]; computed in float32, returned in float32."""
-    pairs = torch.view_as_complex(rearrange(x.float(), "... (d two) -> ... d two", two=2))
-    return rearrange(torch.view_as_real(pairs * rot), "... d two -> ... (d two)")
+    positions ``rot`` [T, head_dim/2, 2]; computed in float32, returned in float32. Written in
+    real arithmetic (the complex product), which ``torch.compile`` can fuse."""
+    x0, x1 = rearrange(x.float(), "... (d two) -> two ... d", two=2)
+    cos, sin = rot.unbind(-1)
+    out = torch.stack([x0 * cos - x1 * sin, x0 * sin + x1 * cos], -1)
+    return rearrange(out, "... d two -> ... (d two)")
 
 
 class KVCache:
@@ -202,7 +206,7 @@ class Transformer(nn.Module):
         self.head = None if cfg.tie_embeddings else nn.Linear(cfg.d_model, vocab_size, bias=False)
         rot = rope_tables(cfg.d_model // cfg.n_heads, cfg.max_seq_len, cfg.rope_base)
         # stored as real pairs so that module.to(dtype) cannot drop the imaginary part
-        self.register_buffer("rot", torch.view_as_real(rot), persistent=False)
+        self.register_buffer("rot", rot, persistent=False)
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -236,7 +240,7 @@ class Transformer(nn.Module):
         if self.instr is not None and words is not None:
             where = (ids == self.instr_token).unsqueeze(-1)
             x = torch.where(where, self.instr(words).unsqueeze(1).to(x.dtype), x)
-        rot = torch.view_as_complex(self.rot[pos : pos + t].float())
+        rot = self.rot[pos : pos + t].float()
         for i, block in enumerate(self.blocks):
             x = block(x, rot, cache, i, self.cfg.max_seq_len)
         if cache is not None:

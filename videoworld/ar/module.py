@@ -19,9 +19,9 @@ from pathlib import Path
 import lightning as L
 import torch
 import torch.nn.functional as F
-from einops import rearrange
+from einops import rearrange, reduce
 
-from videoworld.ar.config import DOMAINS, LayoutConfig, OptimConfig, as_dataclass
+from videoworld.ar.config import DOMAINS, LayoutConfig, OptimConfig, as_dataclass, check_history
 from videoworld.ar.generate import Sampling, generate
 from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.tokenizer import load_frozen_tokenizer
@@ -62,6 +62,10 @@ class ARModule(L.LightningModule):
         image_every_n_steps: training steps between image strips.
         num_images: samples per image strip.
         gen_val_batches: validation batches on which moves are generated (greedy) and scored.
+        compile: run the training loss through ``torch.compile`` (fused RMSNorm / SwiGLU /
+            rotary kernels; the first step compiles for ~30 s on CPU, so tests leave it off).
+            Generation and the checkpoint use the plain module. Single device or DDP; with
+            FSDP leave it off (the compiled net would bypass FSDP's sharded wrapper).
     """
 
     def __init__(
@@ -76,6 +80,7 @@ class ARModule(L.LightningModule):
         image_every_n_steps: int = 500,
         num_images: int = 4,
         gen_val_batches: int = 2,
+        compile: bool = False,
     ) -> None:
         super().__init__()
         model, layout = as_dataclass(TransformerConfig, model), as_dataclass(LayoutConfig, layout)
@@ -111,10 +116,16 @@ class ARModule(L.LightningModule):
         self.target_pos = {k: torch.nonzero(keep & (kinds == k)).flatten() for k in scored}
         self.target_pos = {k: v for k, v in self.target_pos.items() if len(v)}
         self.hparams["tokenizer_ckpt"] = None if tokenizer_ckpt is None else str(tokenizer_ckpt)
-        self._frozen: dict = {"tokenizer": None}  # not a submodule: kept out of the AR checkpoint
+        # not submodules: kept out of the AR checkpoint (the compiled net shares its parameters)
+        self._frozen: dict = {"tokenizer": None, "compiled": None}
 
     def setup(self, stage: str) -> None:
         """Load the frozen tokenizer when a run starts (a missing checkpoint fails here, early)."""
+        if self.hparams.compile and "FSDP" in type(self.trainer.strategy).__name__:
+            raise ValueError(
+                "model.init_args.compile: true bypasses FSDP's sharded wrapper: set it to false "
+                "or use trainer.strategy: ddp"
+            )
         self.tokenizer  # noqa: B018
 
     @property
@@ -150,6 +161,7 @@ class ARModule(L.LightningModule):
                     f"fit layout.H={self.cfg.H}, layout.code_vocab={self.cfg.code_vocab}: match the LDM's H and num_codes"
                 )
         if self.cfg.domain == "robot":
+            check_history(tokens.shape[1], self.cfg.steps, exact=True)
             tokens = rearrange(tokens, "b k ... -> b k (...)")
             words = self.words.encode(batch["instruction"], self.cfg.max_words).to(tokens.device)
             return self.layout.build(tokens, codes), words
@@ -158,7 +170,7 @@ class ARModule(L.LightningModule):
     def loss(self, batch: dict) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Mean next-token cross-entropy over the scored targets, and per-kind loss / accuracy."""
         ids, words = self.sequence(batch)
-        hidden = self.net(ids[:, :-1], words=words)
+        hidden = self._trunk()(ids[:, :-1], words=words)
         targets = ids[:, 1:]
         total, count, logs = hidden.new_zeros((), dtype=torch.float32), 0, {}
         for kind, pos in self.target_pos.items():
@@ -174,8 +186,22 @@ class ARModule(L.LightningModule):
             total, count = total + ce, count + tgt.numel()
             name = KIND_NAMES[kind]
             logs[f"loss_{name}"] = ce.detach() / tgt.numel()
-            logs[f"acc_{name}"] = (logits.argmax(-1) == tgt).float().mean()
+            right = (logits.argmax(-1) == tgt).float()
+            logs[f"acc_{name}"] = right.mean()
+            if (
+                kind == CODE and right.shape[1] % self.cfg.H == 0
+            ):  # per step h (Go: h=1 is the move)
+                per_h = reduce(right, "b (k h) -> h", "mean", h=self.cfg.H)
+                logs |= {f"acc_code_h{h + 1}": a for h, a in enumerate(per_h)}
         return total / max(count, 1), logs
+
+    def _trunk(self):
+        """The transformer for the loss: compiled on first use with ``compile: true``."""
+        if not self.hparams.compile:
+            return self.net
+        if self._frozen["compiled"] is None:
+            self._frozen["compiled"] = torch.compile(self.net, dynamic=False)
+        return self._frozen["compiled"]
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         loss, logs = self.loss(batch)
@@ -283,9 +309,14 @@ class ARModule(L.LightningModule):
         temperature: float = 0.0,
         top_k: int = 0,
         generator: torch.Generator | None = None,
+        speculative: bool | None = None,
     ) -> dict[str, torch.Tensor]:
         """One robot step from a history: ``tokens`` [B, k, ...] frame ids of steps 1..k,
-        ``codes`` [B, k-1, H] -> ``codes`` [B, H] of step k and ``next_tokens`` [B, n] of step k+1."""
+        ``codes`` [B, k-1, H] -> ``codes`` [B, H] of step k and ``next_tokens`` [B, n] of step k+1.
+        ``speculative`` (greedy only): step k's tokens are checked as the guess for step k+1's
+        (same output, fewer forward calls). ``None`` = only at batch 1: a block is kept up to the
+        first row that disagrees, and the arm moves differently in every env, so at the eval's
+        batch of 12 checking costs more than it saves (``benchmarks/robot_generate.py``)."""
         if self.cfg.domain != "robot":
             raise ValueError("generate_step is for the robot layout: use generate_move for Go")
         was_training = self.training
@@ -294,8 +325,24 @@ class ARModule(L.LightningModule):
         codes = codes.to(self.device) if codes is not None else None
         words = self.words.encode(instruction, self.cfg.max_words).to(self.device)
         prefix = self.layout.prefix(tokens, codes)
+        if prefix.shape[1] + len(self.template) > self.layout.seq_len:
+            raise ValueError(
+                f"a history of {tokens.shape[1]} steps generates past the {self.layout.seq_len} "
+                f"positions of a {self.cfg.steps}-step training sequence: feed at most "
+                f"{self.cfg.steps - 1} steps"
+            )
+        if speculative is None:
+            speculative = tokens.shape[0] == 1
+        draft = self.layout.draft(tokens[:, -1]) if speculative and temperature <= 0 else None
         out = generate(
-            self.net, prefix, self.template, Sampling(temperature, top_k), words, True, generator
+            self.net,
+            prefix,
+            self.template,
+            Sampling(temperature, top_k),
+            words,
+            True,
+            generator,
+            draft,
         )
         self.train(was_training)
         return self.layout.split_generated(out)

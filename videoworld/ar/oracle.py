@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from einops import rearrange
 from torch import nn
 
-from videoworld.ar.config import LayoutConfig, OptimConfig, as_dataclass
+from videoworld.ar.config import LayoutConfig, OptimConfig, as_dataclass, check_history
 from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.vocab import IM_END, INSTR, RobotLayout, Vocab, WordVocab
 
@@ -86,6 +86,7 @@ class OracleModule(L.LightningModule):
 
     def forward(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
         """``tokens`` [B, k, h, w] (k <= K) -> raw action outputs [B, k, 7] (gripper as a logit)."""
+        check_history(tokens.shape[1], self.cfg.steps, exact=self.training)
         tokens = rearrange(tokens.to(self.device).long(), "b k ... -> b k (...)")
         ids = self.layout.build(tokens)
         words = self.words.encode(instruction, self.cfg.max_words).to(self.device)

@@ -271,6 +271,16 @@ class RobotLayout:
         ids = self.build(tokens, codes)
         return ids[:, : (k - 1) * self.step_len + self.prefix_len]
 
+    def draft(self, tokens_last: torch.Tensor) -> torch.Tensor:
+        """A guess for every template slot [B, len(template)]: the next image's tokens are
+        guessed to be the last image's (``tokens_last`` [B, n]: one control step moves the arm a
+        little), other slots -1; greedy decoding checks it."""
+        b = tokens_last.shape[0]
+        out = torch.full((b, len(self.template())), -1, dtype=torch.long, device=tokens_last.device)
+        i = self.H + 2 if self.with_codes else 0
+        out[:, i + 2 : i + 2 + self.n] = tokens_last.reshape(b, -1).long() + self.vocab.frame_offset
+        return out
+
     def split_generated(self, out: torch.Tensor) -> dict[str, torch.Tensor]:
         """Generated ids -> ``codes`` [B, H] and ``next_tokens`` [B, n] (offsets removed)."""
         res, i = {}, 0

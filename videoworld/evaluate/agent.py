@@ -6,14 +6,16 @@ generate the latent codes and the next frame, and map them to a move with the ID
 idm``) or with the release's pixel reader (``mover: reader``: the one new stone between
 ``read_board(x_t)`` and ``read_board(x_{t+1})``). The first candidate is greedy; when its move is
 illegal the agent draws ``max_retries`` sampled candidates (temperature ``retry_temperature``) in
-one batch and takes the first legal move among them, then passes. ``last_stats`` says whether
-the first proposal was illegal (the engine counts it for the legal rate).
+one batch and takes the first legal move among them, then passes. With ``resample_pass`` (the
+default) a proposed pass is resampled the same way: the agent passes only when none of its
+candidates is a legal move (a pass is legal, so without it a pass ends the search at once, and a
+model that draws no new stone when unsure passes away the game). ``last_stats`` says whether the
+first proposal was illegal (the engine counts it for the legal rate) or a pass.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -51,18 +53,6 @@ def _require(path: Path, target: str, what: str) -> Path:
     return path
 
 
-@dataclass
-class AgentConfig:
-    """How the agent turns generated frames and codes into a move."""
-
-    mover: str = "idm"  # "idm" or "reader"
-    max_retries: int = 8
-    retry_temperature: float = 1.0
-    retry_top_k: int = 0
-    image_size: int = 64
-    stats: dict[str, Any] = field(default_factory=dict)
-
-
 def load_ldm(path: str | Path | None) -> Any:
     """The frozen LDM: the video-only agent's source of codes for its IDM (its AR generates none;
     the IDM gets the LDM's codes of the clip ``(x_t, x^_t+1, ..., x^_t+1)``)."""
@@ -88,6 +78,7 @@ class VideoWorldAgent:
         retry_top_k: int = 0,
         seed: int = 0,
         ldm: Any | None = None,
+        resample_pass: bool = True,
     ) -> None:
         if mover not in ("idm", "reader"):
             raise ValueError(f"mover must be 'idm' or 'reader', got {mover!r}")
@@ -104,6 +95,7 @@ class VideoWorldAgent:
             retry_temperature,
             retry_top_k,
         )
+        self.resample_pass = resample_pass
         self.generator = torch.Generator().manual_seed(seed)
         self.video_only = not ar.layout.with_codes
         self.ldm = ldm
@@ -153,27 +145,31 @@ class VideoWorldAgent:
         return torch.from_numpy(img).permute(2, 0, 1).unsqueeze(0).contiguous()
 
     def choose(self, board: Board) -> tuple[Move, dict[str, Any]]:
-        """A legal move for the side to move (pass after ``max_retries`` illegal candidates)."""
+        """A legal move for the side to move (pass after ``max_retries`` failed candidates)."""
         start = time.perf_counter()
         frame = self.render(board)
-        first = int(self.propose(frame)["logits"][0].argmax())
-        stats = {"first_try_illegal": False, "retries": 0}
-        move = class_to_move(first, board.size)
-        if move is None or board.is_legal(move):
-            stats["ms"] = (time.perf_counter() - start) * 1e3
-            return move, stats
-        stats["first_try_illegal"] = True
-        if self.max_retries > 0:
+        first = class_to_move(int(self.propose(frame)["logits"][0].argmax()), board.size)
+        stats = {"first_try_illegal": False, "first_try_pass": first is None, "retries": 0}
+        move = self._accept(first, board)
+        if move is None and first is not None:
+            stats["first_try_illegal"] = True
+        if move is None and self.max_retries > 0 and (first is not None or self.resample_pass):
             batch = frame.expand(self.max_retries, -1, -1, -1)
             logits = self.propose(batch, self.retry_temperature, self.retry_top_k)["logits"]
             for i, idx in enumerate(logits.argmax(-1).tolist()):
                 stats["retries"] = i + 1
                 cand = class_to_move(idx, board.size)
-                if cand is None or board.is_legal(cand):
-                    stats["ms"] = (time.perf_counter() - start) * 1e3
-                    return cand, stats
+                if cand is None and not self.resample_pass:
+                    break
+                move = self._accept(cand, board)
+                if move is not None:
+                    break
         stats["ms"] = (time.perf_counter() - start) * 1e3
-        return None, stats
+        return move, stats
+
+    def _accept(self, move: Move, board: Board) -> Move:
+        """``move`` when it is a legal stone, else ``None`` (a pass, or go on to the next)."""
+        return move if move is not None and board.is_legal(move) else None
 
 
 def eval_model_args(config: str | Path | None = None) -> dict[str, Any]:
@@ -198,6 +194,7 @@ class VideoWorldPlayer:
         idm_ckpt: str | None = None,
         mover: str | None = None,
         max_retries: int | None = None,
+        resample_pass: bool | None = None,
         seed: int = 0,
         name: str = "videoworld",
         config: str | None = None,
@@ -211,6 +208,8 @@ class VideoWorldPlayer:
         idm_ckpt = idm_ckpt or spec.get("idm_ckpt")
         mover = mover or spec.get("mover", "idm")
         max_retries = spec.get("max_retries", 8) if max_retries is None else max_retries
+        if resample_pass is None:
+            resample_pass = spec.get("resample_pass", True)
         from videoworld.ar.module import ARModule
 
         torch.set_num_threads(threads)
@@ -226,7 +225,13 @@ class VideoWorldPlayer:
             if not ar.layout.with_codes:
                 ldm = load_ldm(ldm_ckpt or spec.get("ldm_ckpt"))
         self.agent = VideoWorldAgent(
-            ar, idm, mover=mover, max_retries=max_retries, seed=seed, ldm=ldm
+            ar,
+            idm,
+            mover=mover,
+            max_retries=max_retries,
+            seed=seed,
+            ldm=ldm,
+            resample_pass=resample_pass,
         )
         self.last_stats: dict[str, Any] = {}
 

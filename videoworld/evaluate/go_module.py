@@ -55,6 +55,8 @@ class GoEvalModule(L.LightningModule):
             the IDM gets the LDM's codes of the current frame and the generated next frame).
         mover: ``idm`` or ``reader`` (the release's pixel reader).
         max_retries: sampled candidates tried after an illegal first proposal (then pass).
+        resample_pass: a proposed pass is resampled like an illegal move (the agent passes only
+            when no candidate is a legal stone); ``False`` accepts the model's passes.
         opponents: arena opponents of each agent, names from :data:`OPPONENTS`.
         ladder: extra reference pairings played among opponents (anchor the Elo scale).
         arena_workers: processes playing games in parallel.
@@ -69,6 +71,7 @@ class GoEvalModule(L.LightningModule):
         ldm_ckpt: Path | None = Path("runs/go/ldm/checkpoints/best.ckpt"),
         mover: str = "idm",
         max_retries: int = 8,
+        resample_pass: bool = True,
         opponents: tuple[str, ...] = ("random", "gnugo-l1", "gnugo-l5", "gnugo-l10"),
         ladder: tuple[tuple[str, str], ...] = (
             ("random", "gnugo-l1"),
@@ -104,6 +107,7 @@ class GoEvalModule(L.LightningModule):
                 "idm_ckpt": str(hp.idm_ckpt) if hp.idm_ckpt else None,
                 "ldm_ckpt": str(hp.ldm_ckpt) if hp.ldm_ckpt else None,
                 "max_retries": hp.max_retries,
+                "resample_pass": hp.resample_pass,
                 "name": "videoworld",
             }
         }
@@ -126,7 +130,13 @@ class GoEvalModule(L.LightningModule):
             )
             ldm = load_ldm(hp.ldm_ckpt) if idm is not None and not ar.layout.with_codes else None
             self.agents[name] = VideoWorldAgent(
-                ar, idm, mover=hp.mover, max_retries=hp.max_retries, seed=hp.seed, ldm=ldm
+                ar,
+                idm,
+                mover=hp.mover,
+                max_retries=hp.max_retries,
+                seed=hp.seed,
+                ldm=ldm,
+                resample_pass=hp.resample_pass,
             )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()

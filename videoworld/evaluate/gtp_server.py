@@ -5,9 +5,9 @@ to stderr only. Every command answers ``= ...`` or ``? message``; malformed inpu
 engine, only ``quit`` (or end of input) does. Our :class:`Board` holds the game and judges every
 move; ``genmove`` asks the player (by default the VideoWorld agent built from the main job's
 checkpoints under ``runs/go/``) and plays its answer only if legal. The player itself retries
-illegal proposals with its next candidates (config ``max_retries``) and passes when they run
-out; the engine counts first-try illegal proposals and reports them on stderr and by the
-``videoworld-stats`` extension command.
+illegal proposals (and, with ``resample_pass``, proposed passes) with its next candidates
+(config ``max_retries``) and passes when they run out; the engine counts first-try illegal
+proposals and reports them on stderr and by the ``videoworld-stats`` extension command.
 """
 
 from __future__ import annotations

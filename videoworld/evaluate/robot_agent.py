@@ -5,7 +5,7 @@ scripted expert, all behind one batched interface.
 Each agent controls a batch of environments stepped in lockstep: ``reset(obs, instructions,
 envs)`` at the start of the episodes, then ``act(obs) -> actions [B, 7]`` every step (``obs``: the
 static-camera frames uint8 [B, S, S, 3] of the environments still running, ``active`` their
-indices). VideoWorld: the new observation x_t joins a history of at most K steps (frame tokens
+indices). VideoWorld: the new observation x_t joins a history of at most K-1 steps (frame tokens
 of the frozen tokenizer, codes the AR generated at earlier steps); the AR generates this step's
 H codes and the next frame x̂_{t+1} (decoded by the tokenizer); the IDM maps (x̂_{t+1}, codes,
 x_t) to the action, which the env executes (supplement A). The video-only transformer has no
@@ -108,7 +108,14 @@ class VideoWorldAgent(HistoryAgent):
             raise ValueError(
                 f"agent {name!r}: no tokenizer to encode/decode frames: set the eval's tokenizer_ckpt"
             )
-        super().__init__(tokenizer, ar.cfg.steps)
+        if ar.cfg.steps < 2:
+            raise ValueError(
+                f"agent {name!r}: the AR's layout.steps is {ar.cfg.steps}; the closed loop needs "
+                f"K >= 2 (K-1 observed steps + the generated next image fit one training sequence)"
+            )
+        # K-1 observed steps: the step's codes and the generated next image then complete a
+        # K-step training sequence (a K-step history would run past the positions it learnt)
+        super().__init__(tokenizer, ar.cfg.steps - 1)
         self.ar, self.idm, self.ldm, self.name = ar.eval(), idm.eval(), ldm, name
         self.with_codes = ar.layout.with_codes
         if not self.with_codes and ldm is None:

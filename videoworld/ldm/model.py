@@ -32,6 +32,17 @@ from vector_quantize_pytorch import FSQ
 from videoworld.ldm.blocks import CausalConv3d, Encoder, FrameNorm, ResBlock
 
 
+def change_weighted_mse(recon: Tensor, x: Tensor, change_weight: float = 0.0) -> Tensor:
+    """MSE over clips ``[B, T, C, H, W]`` (the paper's loss when ``change_weight`` is 0), else a
+    weighted mean with per-pixel weights ``1 + change_weight * mean_c |x_t - x_0|``: pixels that
+    differ from the first frame (new stones, captures, a moving arm) count more. Pixels only."""
+    if not change_weight:
+        return F.mse_loss(recon, x)
+    change = (x - x[:, :1]).abs().mean(2, keepdim=True)
+    w = 1.0 + change_weight * change
+    return ((recon - x).pow(2) * w).sum() / (w.sum() * x.shape[2])
+
+
 def step_batchnorm(bn: nn.BatchNorm1d, z: Tensor) -> Tensor:
     """BatchNorm of ``z [B, h, d]`` with statistics per step and channel over the batch only (never
     over steps); ``bn`` holds ``H * d`` channels and a clip of ``h <= H`` steps uses the first

@@ -21,7 +21,7 @@ from einops import rearrange
 from torch import Tensor
 
 from videoworld.ldm.evidence import Evidence, load_reader, plot_projection, to_uint8
-from videoworld.ldm.model import LatentDynamicsModel
+from videoworld.ldm.model import LatentDynamicsModel, change_weighted_mse
 
 EVIDENCE_JSON = "ldm_evidence.json"
 FIGURE_PNG = "ldm_codes_pca.png"
@@ -57,6 +57,8 @@ class LDMModule(L.LightningModule):
             deviations from Alg. 1, off by default; ``docs/ARCHITECTURE.md`` says why).
         l1_weight: weight of an extra L1 term (the release adds L1 + LPIPS + GAN; 0 = the
             paper's MSE only; LPIPS and GAN are not implemented: no downloadable weights here).
+        change_weight: > 0 weights the MSE towards pixels that differ from the first frame
+            (:func:`~videoworld.ldm.model.change_weighted_mse`); 0 = the paper's plain MSE.
         lr, weight_decay, betas: AdamW (Table A.1: 5.4e-5, 0.01, (0.5, 0.9)).
         warmup_steps: linear warm-up from 0; then linear decay to ``min_lr_ratio * lr`` at the
             trainer's last step.
@@ -89,6 +91,7 @@ class LDMModule(L.LightningModule):
         code_map: bool = False,
         fsq_batchnorm: bool = False,
         l1_weight: float = 0.0,
+        change_weight: float = 0.0,
         lr: float = 2e-3,
         weight_decay: float = 0.01,
         betas: tuple[float, float] = (0.9, 0.99),
@@ -191,7 +194,13 @@ class LDMModule(L.LightningModule):
         recon, _, ids = self.model(x)
         recon = recon.float()
         mse = F.mse_loss(recon, x)
-        loss = mse + self.hparams.l1_weight * F.l1_loss(recon, x) if self.hparams.l1_weight else mse
+        loss = (
+            change_weighted_mse(recon, x, self.hparams.change_weight)
+            if self.hparams.change_weight
+            else mse
+        )
+        if self.hparams.l1_weight:
+            loss = loss + self.hparams.l1_weight * F.l1_loss(recon, x)
         logs = {"loss": loss, "mse": mse, "mse_future": F.mse_loss(recon[:, 1:], x[:, 1:])}
         return loss, logs, recon, ids
 

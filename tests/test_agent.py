@@ -1,0 +1,71 @@
+"""The Go agent's move choice (paper Sec. 5.1): greedy first, sampled retries, and when it passes.
+
+The AR and IDM are replaced by scripted proposals here so that every branch is reached on a real
+:class:`Board`; the trained chain plays real games in ``test_pipeline.py``."""
+
+from __future__ import annotations
+
+import torch
+
+from videoworld.evaluate.agent import PASS, VideoWorldAgent, move_to_class
+from videoworld.go.board import Board
+
+
+class ScriptedAgent(VideoWorldAgent):
+    """The agent's choice logic over a fixed list of proposals (first greedy, then the retries)."""
+
+    def __init__(self, proposals: list, max_retries: int, resample_pass: bool) -> None:
+        self.proposals, self.calls = [move_to_class(m) for m in proposals], []
+        self.max_retries, self.retry_temperature, self.retry_top_k = max_retries, 1.0, 0
+        self.resample_pass = resample_pass
+
+    def render(self, board: Board) -> torch.Tensor:
+        return torch.zeros(1, 3, 8, 8, dtype=torch.uint8)
+
+    def propose(self, frames, temperature=0.0, top_k=0):
+        n = frames.shape[0]
+        self.calls.append((n, temperature))
+        start = 0 if len(self.calls) == 1 else 1
+        logits = torch.zeros(n, PASS + 1)
+        for i, cls in enumerate(self.proposals[start : start + n]):
+            logits[i, cls] = 1.0
+        return {"logits": logits}
+
+
+def board_with_stone() -> Board:
+    board = Board(9)
+    board.play((4, 4))  # Black at the centre: White to move, (4, 4) is occupied
+    return board
+
+
+def test_legal_first_proposal_is_played_without_retries():
+    agent = ScriptedAgent([(2, 2)], max_retries=4, resample_pass=True)
+    move, stats = agent.choose(board_with_stone())
+    assert move == (2, 2) and stats["retries"] == 0 and not stats["first_try_illegal"]
+    assert agent.calls == [(1, 0.0)]
+
+
+def test_illegal_first_proposal_is_counted_and_retried():
+    agent = ScriptedAgent([(4, 4), (4, 4), (3, 3)], max_retries=4, resample_pass=True)
+    move, stats = agent.choose(board_with_stone())
+    assert move == (3, 3) and stats["first_try_illegal"] and stats["retries"] == 2
+    assert agent.calls == [(1, 0.0), (4, 1.0)]  # one batch of sampled candidates
+
+
+def test_pass_is_resampled_unless_disabled():
+    board = board_with_stone()
+    agent = ScriptedAgent([None, None, (0, 0)], max_retries=4, resample_pass=True)
+    move, stats = agent.choose(board)
+    assert move == (0, 0) and stats["first_try_pass"] and not stats["first_try_illegal"]
+    accepting = ScriptedAgent([None, (0, 0)], max_retries=4, resample_pass=False)
+    move, stats = accepting.choose(board)
+    assert move is None and stats["retries"] == 0 and accepting.calls == [(1, 0.0)]
+    # without resampling, a sampled pass also ends the search
+    accepting = ScriptedAgent([(4, 4), None, (0, 0)], max_retries=4, resample_pass=False)
+    assert accepting.choose(board)[0] is None
+
+
+def test_passes_when_no_candidate_is_a_legal_stone():
+    agent = ScriptedAgent([(4, 4), None, (4, 4)], max_retries=2, resample_pass=True)
+    move, stats = agent.choose(board_with_stone())
+    assert move is None and stats["first_try_illegal"] and stats["retries"] == 2
