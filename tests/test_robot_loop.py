@@ -134,6 +134,7 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
     assert {r["instruction_split"] for r in results["rollouts"]} == {"train", "heldout"}
     report = (runs / "report.md").read_text()
     assert "VideoWorld" in report and "56.2" in report  # ours beside the paper's Table 2
+    assert f"at most {results['max_steps']} steps" in report  # the limit the rollouts ran under
     assert (runs / "robot_success.png").is_file()
     assert list((runs / "eval" / "videos").glob("videoworld_open_close_*.mp4"))
 

@@ -205,7 +205,7 @@ class Transformer(nn.Module):
         self.norm = RMSNorm(cfg.d_model, cfg.norm_eps)
         self.head = None if cfg.tie_embeddings else nn.Linear(cfg.d_model, vocab_size, bias=False)
         rot = rope_tables(cfg.d_model // cfg.n_heads, cfg.max_seq_len, cfg.rope_base)
-        # stored as real pairs so that module.to(dtype) cannot drop the imaginary part
+        # (cos, sin) pairs, not part of the checkpoint; read back in float32 by forward
         self.register_buffer("rot", rot, persistent=False)
         self.reset_parameters()
 

@@ -188,9 +188,8 @@ class ARModule(L.LightningModule):
             logs[f"loss_{name}"] = ce.detach() / tgt.numel()
             right = (logits.argmax(-1) == tgt).float()
             logs[f"acc_{name}"] = right.mean()
-            if (
-                kind == CODE and right.shape[1] % self.cfg.H == 0
-            ):  # per step h (Go: h=1 is the move)
+            # accuracy per code step h, averaged over the robot's K steps (Go: h=1 is the move)
+            if kind == CODE and right.shape[1] % self.cfg.H == 0:
                 per_h = reduce(right, "b (k h) -> h", "mean", h=self.cfg.H)
                 logs |= {f"acc_code_h{h + 1}": a for h, a in enumerate(per_h)}
         return total / max(count, 1), logs

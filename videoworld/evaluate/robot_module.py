@@ -262,7 +262,10 @@ class RobotEvalModule(L.LightningModule):
         from videoworld.evaluate.robot_report import write_robot_report
 
         write_robot_report(
-            results["summary"], Path(self.hparams.report), videos=self.run_dir / "videos"
+            results["summary"],
+            Path(self.hparams.report),
+            videos=self.run_dir / "videos",
+            max_steps=self.hparams.max_steps,
         )
         for env in self.envs:
             env.close()

@@ -43,12 +43,18 @@ def _order(summary: dict) -> list[str]:
     return [a for a in ROW_TITLES if a in summary] + [a for a in summary if a not in ROW_TITLES]
 
 
-def markdown(summary: dict[str, Any], chart: str | None = None, videos: Path | None = None) -> str:
+def markdown(
+    summary: dict[str, Any],
+    chart: str | None = None,
+    videos: Path | None = None,
+    max_steps: int | None = None,
+) -> str:
+    limit = f"at most {max_steps} steps" if max_steps else "at most the configured step limit"
     lines = [
         "# Robot closed loop (paper Sec. 4.3, Table 2)",
         "",
-        "Success % of single-task rollouts (at most the configured step limit; CALVIN: 360) from "
-        "initial layouts the training data did not use; ours (n = rollouts) | the paper's CALVIN number.",
+        f"Success % of single-task rollouts ({limit}; CALVIN: 360) from initial layouts the "
+        "training data did not use; ours (n = rollouts) | the paper's CALVIN number.",
         "",
         "| Agent | "
         + " | ".join(f"{GROUP_TITLES[g]} ours | paper" for g in GROUPS)
@@ -138,11 +144,16 @@ def bar_chart(summary: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
-def write_robot_report(summary: dict[str, Any], path: Path, videos: Path | None = None) -> Path:
+def write_robot_report(
+    summary: dict[str, Any],
+    path: Path,
+    videos: Path | None = None,
+    max_steps: int | None = None,
+) -> Path:
     """Write the markdown report and ``robot_success.png`` beside it; returns the report path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     chart = path.parent / "robot_success.png"
     bar_chart(summary, chart)
-    path.write_text(markdown(summary, chart.name, videos))
+    path.write_text(markdown(summary, chart.name, videos, max_steps))
     return path
