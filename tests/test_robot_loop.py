@@ -127,7 +127,7 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
         assert (runs / stage / "checkpoints" / "best.ckpt").is_file(), stage
     main(["test", "--config", str(SMOKE / "eval.yaml")])
     results = json.loads((runs / "eval" / "eval.json").read_text())
-    assert set(results["summary"]) == {"expert", "oracle", "video-only", "videoworld"}
+    assert set(results["summary"]) == {"expert", "oracle", "video-only", "videoworld", "random"}
     for rec in results["rollouts"]:
         assert rec["task"] == "open_drawer" and 1 <= rec["steps"] <= 6
         assert rec["seed"] >= 100_000_000  # evaluation layouts are not the recipe's

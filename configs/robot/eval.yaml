@@ -1,11 +1,12 @@
 # Robot evaluation stage, CPU default (paper Sec. 4.3 / 5.3, Table 2): closed-loop rollouts of the
-# scripted expert, the action-supervised oracle, the video-only transformer and VideoWorld on the 12
-# tabletop tasks, from seeds no training/val episode used. `make eval DOMAIN=robot` /
-# `videoworld eval robot`. Deviations for the 90-minute CPU main job (the paper: 1000 rollouts,
-# 360 steps): 24 rollouts per task group and agent (4 per Push task, 12 per drawer task, 6 per
-# light task: a standard error of at most 10 points per group; 100 per group would give 5 but
-# needs ~4x the time) and at most 180 steps, about twice the expert's longest episode (93 steps,
-# close_drawer). A learned agent's failed rollout runs to the limit, so the limit sets the cost.
+# scripted expert, the action-supervised oracle, the video-only transformer, VideoWorld and random
+# actions (the chance level) on the 12 tabletop tasks, from seeds no training/val episode used.
+# `make eval DOMAIN=robot` / `videoworld eval robot`. Deviations for the 90-minute CPU main job
+# (the paper: 1000 rollouts, 360 steps): 24 rollouts per task group and agent (4 per Push task,
+# 12 per drawer task, 6 per light task: a standard error of at most 10 points per group; 100 per
+# group would give 5 but needs ~4x the time) and at most 180 steps, about twice the expert's
+# longest episode (93 steps, close_drawer). A learned agent's failed rollout runs to the limit, so
+# the limit sets the cost.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -20,7 +21,7 @@ trainer:
 model:
   class_path: videoworld.evaluate.robot_module.RobotEvalModule
   init_args:
-    agents: [expert, oracle, video-only, videoworld]
+    agents: [expert, oracle, video-only, videoworld, random]
     ar_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar/checkpoints/best.ckpt"
     video_only_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar_video_only/checkpoints/best.ckpt"
     oracle_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar_oracle/checkpoints/best.ckpt"

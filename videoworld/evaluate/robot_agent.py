@@ -1,6 +1,6 @@
 """Closed-loop robot agents of the evaluation (paper Sec. 4.3 and supplement A, "Robotics action
-execution"): VideoWorld, the video-only transformer, the action-supervised oracle and the
-scripted expert, all behind one batched interface.
+execution"): VideoWorld, the video-only transformer, the action-supervised oracle, the
+scripted expert and random actions (the chance level), all behind one batched interface.
 
 Each agent controls a batch of environments stepped in lockstep: ``reset(obs, instructions,
 envs)`` at the start of the episodes, then ``act(obs) -> actions [B, 7]`` every step (``obs``: the
@@ -45,6 +45,23 @@ class ExpertAgent:
 
     def act(self, obs: np.ndarray, active: Sequence[int]) -> np.ndarray:
         return np.stack([self.experts[i].act() for i in active])
+
+
+class RandomAgent:
+    """Uniform random actions from the env's action space, one seeded generator per rollout: the
+    chance level of the table (a flailing arm can push a switch or a block by accident)."""
+
+    name = "random"
+
+    def reset(
+        self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]
+    ) -> None:
+        self.space = envs[0].action_space
+        self.rngs = [np.random.default_rng(int(seed)) for seed in seeds]
+
+    def act(self, obs: np.ndarray, active: Sequence[int]) -> np.ndarray:
+        low, high = self.space.low, self.space.high
+        return np.stack([self.rngs[i].uniform(low, high) for i in active]).astype(np.float32)
 
 
 class HistoryAgent:

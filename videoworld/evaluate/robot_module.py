@@ -3,9 +3,10 @@
 ``videoworld test --config configs/robot/eval.yaml`` (``make eval DOMAIN=robot``, ``videoworld eval
 robot``) streams rollout jobs from :class:`~videoworld.evaluate.robot_data.RobotEvalData`; each
 batch of jobs is rolled out by every agent (scripted expert, action-supervised oracle, video-only
-transformer, VideoWorld; :mod:`videoworld.evaluate.robot_agent`) in parallel environments of the
-tabletop (``videoworld/Tabletop-v0``'s :class:`~videoworld.envs.tabletop.TabletopEnv`), at most
-``max_steps`` steps (CALVIN: 360), a rollout ending at the task's success. At the end: success per
+transformer, VideoWorld, random actions; :mod:`videoworld.evaluate.robot_agent`) in parallel
+environments of the tabletop (``videoworld/Tabletop-v0``'s
+:class:`~videoworld.envs.tabletop.TabletopEnv`), at most ``max_steps`` steps (CALVIN: 360), a
+rollout ending at the task's success. At the end: success per
 task, per group (Push, Open/Close, Turn on/off) and per instruction phrasing split, TensorBoard
 scalars, ``eval.json`` and rollout MP4s (``mp4v``) in the run folder, and the report
 (:mod:`videoworld.evaluate.robot_report`).
@@ -23,9 +24,14 @@ import numpy as np
 import torch
 
 from videoworld.evaluate.agent import _require
-from videoworld.evaluate.robot_agent import ExpertAgent, OracleAgent, VideoWorldAgent
+from videoworld.evaluate.robot_agent import (
+    ExpertAgent,
+    OracleAgent,
+    RandomAgent,
+    VideoWorldAgent,
+)
 
-AGENTS = ("expert", "oracle", "video-only", "videoworld")
+AGENTS = ("expert", "oracle", "video-only", "videoworld", "random")
 
 
 def summarise(rollouts: list[dict]) -> dict[str, Any]:
@@ -154,6 +160,8 @@ class RobotEvalModule(L.LightningModule):
             self.agents["oracle"] = OracleAgent(oracle, tokenizer)
         if "expert" in names:
             self.agents["expert"] = ExpertAgent()
+        if "random" in names:
+            self.agents["random"] = RandomAgent()
         self.image_size = (
             int(tokenizer.hparams.image_size) if tokenizer is not None else hp.image_size
         )

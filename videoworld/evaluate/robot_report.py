@@ -20,6 +20,7 @@ ROW_TITLES = {
     "oracle": "Transformer oracle (action labels)",
     "video-only": "Transformer, video only (no LDM)",
     "videoworld": "VideoWorld",
+    "random": "Random actions (chance level)",
 }
 #: Table 2 of the paper (CALVIN success %, Push / Open/Close / Turn on/off)
 PAPER_TABLE2 = {

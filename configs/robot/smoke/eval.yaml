@@ -14,7 +14,7 @@ trainer:
 model:
   class_path: videoworld.evaluate.robot_module.RobotEvalModule
   init_args:
-    agents: [expert, oracle, video-only, videoworld]
+    agents: [expert, oracle, video-only, videoworld, random]
     ar_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar/checkpoints/best.ckpt"
     video_only_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar_video_only/checkpoints/best.ckpt"
     oracle_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar_oracle/checkpoints/best.ckpt"
