@@ -18,22 +18,18 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import webdataset as wds
 
 from benchmarks.ar_common import module_from_config, timeit
 from videoworld.ar.module import ARModule
-from videoworld.data.shards import decode_member, list_shards
+from videoworld.data.shards import first_members
 
 
 def val_boards(tokens_dir: Path, n: int) -> torch.Tensor:
     """Frame 0 tokens [n, h, w] of the first ``n`` clips of a token split."""
-    out = []
-    for shard in list_shards(tokens_dir):
-        for sample in wds.WebDataset(str(shard), shardshuffle=False):
-            out.append(decode_member("tokens.npy", sample["tokens.npy"])[0])
-            if len(out) == n:
-                return torch.from_numpy(np.stack(out)).long()
-    raise FileNotFoundError(f"fewer than {n} clips in {tokens_dir}: run 'make tokenizer' first")
+    clips = first_members(tokens_dir, "tokens.npy", n, "make tokenizer")
+    if len(clips) < n:
+        raise FileNotFoundError(f"fewer than {n} clips in {tokens_dir}: run 'make tokenizer' first")
+    return torch.from_numpy(np.stack([c[0] for c in clips])).long()
 
 
 def percentile(values: list[float], q: float) -> float:

@@ -12,30 +12,16 @@ illegal proposals. GNU Go's time is one GTP ``genmove`` after the history was re
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
-import webdataset as wds
 from sgfmill import common
 
 from benchmarks.ar_generate import percentile
-from videoworld.data.shards import list_shards
+from videoworld.data.shards import first_members
 from videoworld.evaluate.agent import VideoWorldPlayer
 from videoworld.evaluate.go_metrics import board_of
 from videoworld.evaluate.players import GTPPlayer
-
-
-def test_metas(split_dir: Path, n: int) -> list[dict]:
-    out = []
-    for shard in list_shards(split_dir):
-        for sample in wds.WebDataset(str(shard), shardshuffle=False):
-            out.append(json.loads(sample["meta.json"]))
-            if len(out) == n:
-                return out
-    if not out:
-        raise FileNotFoundError(f"no test positions in {split_dir}: run 'make data' first")
-    return out
 
 
 def main() -> None:
@@ -45,7 +31,7 @@ def main() -> None:
     parser.add_argument("--config", default="configs/eval.yaml")
     parser.add_argument("--data", type=Path, default=Path("data/go/frames/test"))
     args = parser.parse_args()
-    metas = test_metas(args.data, args.positions)
+    metas = first_members(args.data, "meta.json", args.positions)
 
     player = VideoWorldPlayer(config=args.config, threads=args.threads)
     player.genmove(board_of(metas[0]))  # warm-up (first-call allocations)

@@ -30,14 +30,13 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
-import webdataset as wds
 import yaml
 from einops import rearrange
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from videoworld.data.shards import decode_member, list_shards  # noqa: E402
+from videoworld.data.shards import first_members  # noqa: E402
 from videoworld.go.render import get_renderer  # noqa: E402
 from videoworld.ldm.model import LatentDynamicsModel, change_weighted_mse  # noqa: E402
 
@@ -46,16 +45,10 @@ MODEL_KEYS = set(LatentDynamicsModel.__init__.__code__.co_varnames[1:])
 
 def load_clips(split_dir: Path, n: int, frames: int) -> torch.Tensor:
     """The first ``n`` clips of a frames split as uint8 ``[n, 1+H, 3, S, S]``."""
-    out = []
-    for shard in list_shards(split_dir):
-        for sample in wds.WebDataset(str(shard), shardshuffle=False):
-            tiled = decode_member("frames.png", sample["frames.png"])
-            out.append(rearrange(tiled, "h (t w) c -> t c h w", t=frames))
-            if len(out) == n:
-                return torch.from_numpy(np.stack(out))
-    if not out:
-        raise FileNotFoundError(f"no clips in {split_dir}: run 'make data' first")
-    return torch.from_numpy(np.stack(out))
+    tiled = first_members(split_dir, "frames.png", n)
+    return torch.from_numpy(
+        np.stack([rearrange(t, "h (t w) c -> t c h w", t=frames) for t in tiled])
+    )
 
 
 def read_moves(u: torch.Tensor, size: int) -> torch.Tensor:

@@ -39,6 +39,8 @@ def test_gnugo_beats_random_and_games_are_saved(tmp_path):
     summary = summarise(results)
     assert summary["pairs"]["gnugo-l1 vs random"]["win_rate"] == 1.0
     assert all(r.referee_agrees for r in results)
+    assert summary["pairs"]["gnugo-l1 vs random"]["referee_wins"] == 2  # the referee agrees
+    assert summary["pairs"]["random vs gnugo-l1"]["referee_wins"] == 0
     games, report = load_games(tmp_path)
     assert len(games) == 2 and not report.malformed
     assert [len(g.moves) for g in games] == [len(r.moves) for r in results]

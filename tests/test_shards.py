@@ -91,3 +91,18 @@ def test_manifest_is_valid_json_while_incomplete(tmp_path):
     writer.write(0, _samples(0))
     manifest = json.loads((tmp_path / "s" / "manifest.json").read_text())
     assert manifest["complete"] is False and manifest["num_samples"] == 3
+
+
+def test_first_members_reads_the_head_of_a_split_in_order(tmp_path):
+    from videoworld.data.shards import first_members
+
+    split = tmp_path / "frames" / "train"
+    writer = ShardSetWriter(split, recipe="test")
+    for i in range(3):
+        writer.write(i, _samples(i))
+    writer.finish(source="unit test")
+    every = [s["meta.json"] for i in range(3) for s in _samples(i)]
+    assert first_members(split, "meta.json", 4) == every[:4]  # crosses a shard boundary
+    assert first_members(split, "meta.json", 100) == every  # a smaller split: all of it
+    with pytest.raises(FileNotFoundError, match="make tokenizer"):
+        first_members(tmp_path / "empty", "meta.json", 1, "make tokenizer")

@@ -83,6 +83,20 @@ def list_shards(split_dir: Path) -> list[Path]:
     return sorted(Path(split_dir).glob("shard-*.tar"))
 
 
+def first_members(split_dir: Path, member: str, n: int, make_target: str = "make data") -> list:
+    """The decoded ``member`` of the first ``n`` samples of a split, in shard order (fewer when
+    the split is smaller; an empty split says which target makes it)."""
+    out: list = []
+    for shard in list_shards(split_dir):
+        for sample in wds.WebDataset(str(shard), shardshuffle=False):
+            out.append(decode_member(member, sample[member]))
+            if len(out) == n:
+                return out
+    if not out:
+        raise FileNotFoundError(f"no samples in {split_dir}: run '{make_target}' first")
+    return out
+
+
 def read_manifest(split_dir: Path, make_target: str = "make data") -> dict:
     """Read ``manifest.json`` of a split, with an error that says which target makes it."""
     path = Path(split_dir) / MANIFEST

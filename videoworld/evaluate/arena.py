@@ -188,7 +188,8 @@ def schedule(
 
 
 def summarise(results: list[GameResult]) -> dict:
-    """Win/loss/void counts per pairing and referee agreement."""
+    """Win/loss/void counts per pairing (``wins`` by our area score, ``referee_wins`` by GNU Go's
+    ``final_score``, 0 where no referee ran) and referee agreement."""
     out: dict[str, Any] = {
         "games": len(results),
         "void": sum(r.void for r in results),
@@ -199,10 +200,15 @@ def summarise(results: list[GameResult]) -> dict:
     for r in results:
         if r.void:
             continue
+        ref_winner = r.referee[:1].lower() if r.referee[:1] in ("B", "W") else None
         for me, opp in ((r.black, r.white), (r.white, r.black)):
-            rec = out["pairs"].setdefault(f"{me} vs {opp}", {"games": 0, "wins": 0.0})
+            rec = out["pairs"].setdefault(
+                f"{me} vs {opp}", {"games": 0, "wins": 0.0, "referee_wins": 0}
+            )
             rec["games"] += 1
             rec["wins"] += r.score_of(me)
+            # GNU Go's final_score judges dead stones; our area score counts every stone alive
+            rec["referee_wins"] += ref_winner == ("b" if me == r.black else "w")
     for rec in out["pairs"].values():
         rec["win_rate"] = rec["wins"] / rec["games"]
     moves: dict[str, list[int]] = {}
