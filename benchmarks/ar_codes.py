@@ -16,6 +16,7 @@ from pathlib import Path
 import torch
 import webdataset as wds
 
+from benchmarks.ar_common import load_trained
 from videoworld.ar.data import ARData
 from videoworld.ar.module import ARModule
 from videoworld.ar.vocab import CODE
@@ -74,11 +75,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--purity", action="store_true", help="also read the train shards' codes")
     args = parser.parse_args()
-    if not args.ckpt.is_file():
-        raise SystemExit(f"{args.ckpt} not found: run 'make ar' first")
-    torch.set_num_threads(args.threads)
-    module = ARModule.load_from_checkpoint(args.ckpt, map_location="cpu", tokenizer_ckpt=None)
-    module.eval()
+    module = load_trained(args.ckpt, "make ar", args.threads)
     data = ARData(data_dir=args.data, batch_size=64, num_workers=0, ldm="codes")
     data.setup("fit")
     for split, loader in (("val", data.val_dataloader()), ("train", data.train_dataloader())):

@@ -22,6 +22,17 @@ def module_from_config(config: str, **overrides) -> tuple[ARModule, dict]:
     return ARModule(**args), data
 
 
+def load_trained(ckpt: Path, make_target: str, threads: int = 0) -> ARModule:
+    """A trained AR checkpoint in eval mode without its tokenizer (``threads`` > 0 sets torch's),
+    or a clear exit naming the target that makes it."""
+    if not Path(ckpt).is_file():
+        raise SystemExit(f"{ckpt} not found: run '{make_target}' first")
+    if threads:
+        torch.set_num_threads(threads)
+    module = ARModule.load_from_checkpoint(ckpt, map_location="cpu", tokenizer_ckpt=None)
+    return module.eval()
+
+
 def random_batch(module: ARModule, batch_size: int, seed: int = 0) -> dict[str, torch.Tensor]:
     """A Go batch with ids drawn uniformly from the layout's ranges."""
     g = torch.Generator().manual_seed(seed)

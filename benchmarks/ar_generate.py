@@ -19,8 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from benchmarks.ar_common import module_from_config, timeit
-from videoworld.ar.module import ARModule
+from benchmarks.ar_common import load_trained, module_from_config, timeit
 from videoworld.data.shards import first_members
 
 
@@ -51,7 +50,7 @@ def main() -> None:
 
     torch.manual_seed(0)
     if args.ckpt:
-        module = ARModule.load_from_checkpoint(args.ckpt, map_location="cpu", tokenizer_ckpt=None)
+        module = load_trained(args.ckpt, "make ar")
         args.config = str(args.ckpt)
     else:
         module, _ = module_from_config(args.config)

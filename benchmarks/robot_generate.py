@@ -16,7 +16,7 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.ar_common import timeit
+from benchmarks.ar_common import load_trained, timeit
 from benchmarks.ar_generate import percentile
 from videoworld.ar.module import ARModule
 from videoworld.ar.robot_data import ARRobotData
@@ -42,11 +42,7 @@ def main() -> None:
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 12])
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
-    if not args.ckpt.is_file():
-        raise SystemExit(f"{args.ckpt} not found: run 'make ar DOMAIN=robot' first")
-    torch.set_num_threads(args.threads)
-    module = ARModule.load_from_checkpoint(args.ckpt, map_location="cpu", tokenizer_ckpt=None)
-    module.eval()
+    module = load_trained(args.ckpt, "make ar DOMAIN=robot", args.threads)
     batch = val_histories(module, args.data, max(args.batch_sizes))
     k = module.cfg.steps
     print(
