@@ -19,7 +19,7 @@ from videoworld.go.board import Board
 from videoworld.go.render import BoardRenderer, get_renderer, move_between, read_board, render_board
 
 
-@pytest.mark.parametrize("size", [64, 256])
+@pytest.mark.parametrize("size", [64, 72, 256])
 def test_reader_inverts_renderer_on_10k_positions(size):
     rng = np.random.default_rng(size)
     renderer = get_renderer(size)
@@ -45,6 +45,19 @@ def test_render_is_deterministic_and_read_board_returns_a_board():
         BoardRenderer(30)
 
 
+def test_board_filling_the_image_aligns_tiles_with_tokens():
+    # 72 px = 9 points x 8 px: one 8-px token per point, so a move changes exactly one token
+    r = get_renderer(72)
+    assert (r.cell, r.offset) == (8, 0)
+    assert (get_renderer(64).cell, get_renderer(64).offset) == (7, 0)  # odd tiles otherwise
+    assert (get_renderer(256).cell, get_renderer(256).offset) == (27, 6)
+    before = Board.from_moves([("b", (4, 4)), ("w", (2, 6))])
+    after = Board.from_moves([("b", (4, 4)), ("w", (2, 6)), ("b", (7, 1))])
+    diff = (r.render(before.grid) != r.render(after.grid)).any(-1)
+    changed = np.argwhere(diff.reshape(9, 8, 9, 8).any(axis=(1, 3)))
+    assert changed.tolist() == [[8 - 7, 1]]  # image row 1 is board row 7
+
+
 def test_reader_tolerates_noise():
     rng = np.random.default_rng(1)
     grids = rng.integers(0, 3, (200, 9, 9)).astype(np.int8)
@@ -53,7 +66,7 @@ def test_reader_tolerates_noise():
     assert np.array_equal(r.read_many(noisy.astype(np.uint8)), grids)
 
 
-@pytest.mark.parametrize("size", [64, 256])
+@pytest.mark.parametrize("size", [64, 72, 256])
 def test_symmetries_of_clips_are_exact(size):
     rng = np.random.default_rng(2)
     grids = rng.integers(0, 3, (6, 9, 9)).astype(np.int8)

@@ -2,10 +2,13 @@
 
 The paper renders each position as a board image (256x256 in the release). :class:`BoardRenderer`
 draws wood, grid lines, star points and black/white stones at any image size (64 px for the CPU
-default, 256 px for the paper tier). Every point of the board owns a square tile of an odd number
-of pixels; the three tiles of each point (empty, black, white) are precomputed with integer
-arithmetic, so a frame is one gather of tiles (thousands of frames per second on one core),
-the images are deterministic, and the drawing is exactly symmetric under the 8 board symmetries.
+default, 256 px for the paper tier). Every point of the board owns a square tile; the three tiles
+of each point (empty, black, white) are precomputed with integer arithmetic, so a frame is one
+gather of tiles (thousands of frames per second on one core), the images are deterministic, and
+the drawing is exactly symmetric under the 8 board symmetries. A tile has an odd number of pixels
+(1-px lines through its centre pixel), except when the board fills the image exactly
+(``image_size = board_size * cell``, e.g. 72 px = 9 x 8): then the tiles are the cells of a
+token grid (8-px tokens, one per point), and the lines are 2 px wide about the tile's centre.
 
 :func:`read_board` is the exact inverse: each tile is classified as the nearest of its three
 candidates (L2), which is exact on rendered frames and degrades gracefully on reconstructions.
@@ -49,9 +52,10 @@ def star_points(n: int) -> list[tuple[int, int]]:
 
 
 def layout(image_size: int, board_size: int = 9) -> tuple[int, int]:
-    """``(cell, offset)``: the odd tile size in pixels and the board's top-left offset."""
+    """``(cell, offset)``: the tile size in pixels and the board's top-left offset. The tile is
+    odd unless the board fills the image exactly (then tiles align with a token grid)."""
     cell = image_size // board_size
-    if cell % 2 == 0:
+    if cell % 2 == 0 and cell * board_size != image_size:
         cell -= 1
     if cell < 5:
         raise ValueError(
@@ -118,9 +122,11 @@ class BoardRenderer:
 
     def _make_tiles(self) -> np.ndarray:
         n, cell = self.board_size, self.cell
-        mid = cell // 2
-        width = max(1, (cell // 14) | 1)  # odd line width keeps the tile symmetric
-        lo, hi = mid - width // 2, mid + width // 2 + 1
+        # the line width has the tile's parity, so the line is centred and the tile symmetric
+        width = max(1, cell // 14)
+        width += (width - cell) % 2
+        lo = (cell - width) // 2
+        hi = lo + width
         stars = set(star_points(n))
         star = _disc_coverage(cell, STAR_RADIUS * cell + 0.5) > 0
         stone = _disc_coverage(cell, STONE_RADIUS * cell)
@@ -132,8 +138,8 @@ class BoardRenderer:
             for c in range(n):
                 t = np.empty((cell, cell, 3), np.uint8)
                 t[:] = WOOD
-                top, bottom = (mid if r == n - 1 else 0), (mid + 1 if r == 0 else cell)
-                left, right = (mid if c == 0 else 0), (mid + 1 if c == n - 1 else cell)
+                top, bottom = (lo if r == n - 1 else 0), (hi if r == 0 else cell)
+                left, right = (lo if c == 0 else 0), (hi if c == n - 1 else cell)
                 t[top:bottom, lo:hi] = LINE
                 t[lo:hi, left:right] = LINE
                 if (r, c) in stars:
