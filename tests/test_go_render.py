@@ -46,7 +46,7 @@ def test_render_is_deterministic_and_read_board_returns_a_board():
 
 
 def test_board_filling_the_image_aligns_tiles_with_tokens():
-    # 72 px = 9 points x 8 px: one 8-px token per point, so a move changes exactly one token
+    # 72 px = 9 points x 8 px: one 8-px patch per point, so a move changes exactly one patch
     r = get_renderer(72)
     assert (r.cell, r.offset) == (8, 0)
     assert (get_renderer(64).cell, get_renderer(64).offset) == (7, 0)  # odd tiles otherwise
