@@ -1,7 +1,9 @@
 """Go AR diagnostic: teacher-forced accuracy per code step h (z^1 is the move) on val and train
-batches, and how cleanly the LDM's first code names the move in the train shards.
+batches, how cleanly the LDM's first code names the move in the train shards (``--purity``), and
+what copying x_t as x_{t+1} scores on the val tokens (``--copy``: the baseline of the next frame).
 
     .venv/bin/python -m benchmarks.ar_codes --ckpt runs/go/ar/checkpoints/best.ckpt --batches 8
+    .venv/bin/python -m benchmarks.ar_codes --copy
 
 The move labels (``meta.json``) are read here, by a diagnostic, never by the AR stage.
 """
@@ -13,31 +15,41 @@ import json
 from collections import Counter, defaultdict
 from pathlib import Path
 
+import numpy as np
 import torch
 import webdataset as wds
 
 from benchmarks.ar_common import load_trained
 from videoworld.ar.data import ARData
 from videoworld.ar.module import ARModule
-from videoworld.ar.vocab import CODE
-from videoworld.data.shards import decode_member, list_shards
+from videoworld.data.shards import decode_member, first_members, list_shards
 
 
 @torch.no_grad()
 def per_step_accuracy(module: ARModule, loader, batches: int) -> tuple[list[float], int]:
-    """Teacher-forced accuracy of each code step over the first ``batches`` batches."""
+    """Teacher-forced accuracy of each code step over the first ``batches`` batches (the module's
+    own ``acc_code_h{h}`` logs, weighted by batch size)."""
     right, n = torch.zeros(module.cfg.H), 0
-    lo, hi = module.vocab.range(CODE)
-    pos = module.target_pos[CODE]
     for i, batch in enumerate(loader):
         if i >= batches:
             break
-        ids, _ = module.sequence(batch)
-        hidden = module.net(ids[:, :-1])
-        pred = module.net.logits(hidden[:, pos], lo, hi).argmax(-1)
-        right += (pred == ids[:, 1:][:, pos] - lo).float().sum(0)
-        n += ids.shape[0]
+        _, logs = module.loss(batch)
+        bs = batch["tokens"].shape[0]
+        right += bs * torch.stack([logs[f"acc_code_h{h + 1}"] for h in range(module.cfg.H)])
+        n += bs
     return (right / max(n, 1)).tolist(), n
+
+
+def copy_baseline(tokens_dir: Path) -> dict[str, float]:
+    """Copying x_t's tokens as x_{t+1} on every clip of a token split: the share of the next
+    frame's tokens that are right, and of clips whose whole next frame is right."""
+    clips = first_members(tokens_dir, "tokens.npy", 1 << 62, "make tokenizer")
+    same = [clip[0] == clip[1] for clip in clips]
+    return {
+        "clips": len(same),
+        "token_accuracy": float(np.mean([s.mean() for s in same])),
+        "exact_frames": float(np.mean([s.all() for s in same])),
+    }
 
 
 def code_purity(data_dir: Path) -> dict[str, float]:
@@ -69,23 +81,30 @@ def code_purity(data_dir: Path) -> dict[str, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ckpt", type=Path, required=True)
+    parser.add_argument("--ckpt", type=Path, default=None, help="a trained Go AR checkpoint")
     parser.add_argument("--data", type=Path, default=Path("data/go"))
     parser.add_argument("--batches", type=int, default=8, help="batches of 64 per split")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--purity", action="store_true", help="also read the train shards' codes")
+    parser.add_argument("--copy", action="store_true", help="the copy-x_t baseline on val tokens")
     args = parser.parse_args()
-    module = load_trained(args.ckpt, "make ar", args.threads)
-    data = ARData(data_dir=args.data, batch_size=64, num_workers=0, ldm="codes")
-    data.setup("fit")
-    for split, loader in (("val", data.val_dataloader()), ("train", data.train_dataloader())):
-        acc, n = per_step_accuracy(module, loader, args.batches)
-        steps = " / ".join(f"{100 * a:.1f}" for a in acc)
-        print(
-            f"{split}: teacher-forced code accuracy per step h=1..{len(acc)} (%): {steps} ({n} clips)"
-        )
+    if args.copy:
+        print(json.dumps({"copy_baseline_val": copy_baseline(args.data / "tokens" / "val")}))
+    if args.ckpt is not None:
+        module = load_trained(args.ckpt, "make ar", args.threads)
+        data = ARData(data_dir=args.data, batch_size=64, num_workers=0, ldm="codes")
+        data.setup("fit")
+        for split, loader in (("val", data.val_dataloader()), ("train", data.train_dataloader())):
+            acc, n = per_step_accuracy(module, loader, args.batches)
+            steps = " / ".join(f"{100 * a:.1f}" for a in acc)
+            print(
+                f"{split}: teacher-forced code accuracy per step h=1..{len(acc)} (%): "
+                f"{steps} ({n} clips)"
+            )
     if args.purity:
         print(json.dumps(code_purity(args.data)))
+    if not (args.copy or args.ckpt or args.purity):
+        parser.error("nothing to do: give --ckpt, --purity and/or --copy")
 
 
 if __name__ == "__main__":
