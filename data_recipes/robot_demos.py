@@ -18,7 +18,7 @@ shards with ``write_shard`` and the main process records them, so a killed run r
 stopped. Episode ``e`` does task ``tasks[e % len(tasks)]`` (val ids start at 500000).
 Usage::
 
-    python -m data_recipes.robot_demos --out data/robot --train-episodes 288 --val-episodes 48
+    python -m data_recipes.robot_demos --out data/robot --train-episodes 1152 --val-episodes 48
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class RobotDemosConfig:
     out: str = field(
         default_factory=lambda: os.path.join(os.environ.get("VW_DATA", "data"), "robot")
     )
-    train_episodes: int = 288
+    train_episodes: int = 1152
     val_episodes: int = 48
     episodes_per_shard: int = 8
     image_size: int = 64

@@ -1,8 +1,9 @@
 # Action-supervised transformer oracle (Table 2), robot CPU default: the AR backbone and budget, trained
 # on the expert actions of every training episode (videoworld/ar/oracle.py); K = 3 frame-only steps.
 # phrasings of videoworld/envs/tasks.py (held-out phrasings' new words map to <unk>).
-# 1200 steps of batch 16 (19,200 windows, ~1.4 passes over the 13,524 training steps): the three
-# robot transformers share the 90-minute main-job budget with the closed-loop rollouts.
+# 1200 steps of batch 16 (19,200 windows, ~0.36 passes over the 53,518 training steps of the
+# 1152-episode recipe; 1.4 passes over the 288 episodes of session 4): the three robot
+# transformers share the 90-minute main-job budget with the closed-loop rollouts.
 seed_everything: 0
 trainer:
   accelerator: cpu

@@ -65,3 +65,5 @@ data:
 #        (val PSNR during that run: 25.68 at step 500, 27.53 at 1000, 28.51 at 2000)
 # The first draft's 4x4 grid (the paper's 16 tokens) is what the Go measurements rule out on a CPU
 # budget (configs/tokenizer.yaml). The 2500-step fit took ~27 min wall on the shared cores.
+# Session 6, 1152 train episodes (the recipe's new default), `make all DOMAIN=robot` alone on 2
+# threads: fit 15.6 min, val PSNR 28.73 dB, SSIM 0.940, usage 95.9% (passes).
