@@ -43,7 +43,7 @@ def per_step_accuracy(module: ARModule, loader, batches: int) -> tuple[list[floa
 def copy_baseline(tokens_dir: Path) -> dict[str, float]:
     """Copying x_t's tokens as x_{t+1} on every clip of a token split: the share of the next
     frame's tokens that are right, and of clips whose whole next frame is right."""
-    clips = first_members(tokens_dir, "tokens.npy", 1 << 62, "make tokenizer")
+    clips = first_members(tokens_dir, "tokens.npy", make_target="make tokenizer")
     same = [clip[0] == clip[1] for clip in clips]
     return {
         "clips": len(same),

@@ -104,5 +104,6 @@ def test_first_members_reads_the_head_of_a_split_in_order(tmp_path):
     every = [s["meta.json"] for i in range(3) for s in _samples(i)]
     assert first_members(split, "meta.json", 4) == every[:4]  # crosses a shard boundary
     assert first_members(split, "meta.json", 100) == every  # a smaller split: all of it
+    assert first_members(split, "meta.json") == every  # n=None: the whole split
     with pytest.raises(FileNotFoundError, match="make tokenizer"):
         first_members(tmp_path / "empty", "meta.json", 1, "make tokenizer")

@@ -83,9 +83,11 @@ def list_shards(split_dir: Path) -> list[Path]:
     return sorted(Path(split_dir).glob("shard-*.tar"))
 
 
-def first_members(split_dir: Path, member: str, n: int, make_target: str = "make data") -> list:
-    """The decoded ``member`` of the first ``n`` samples of a split, in shard order (fewer when
-    the split is smaller; an empty split says which target makes it)."""
+def first_members(
+    split_dir: Path, member: str, n: int | None = None, make_target: str = "make data"
+) -> list:
+    """The decoded ``member`` of the first ``n`` samples of a split (all when ``n`` is None), in
+    shard order (fewer when the split is smaller; an empty split says which target makes it)."""
     out: list = []
     for shard in list_shards(split_dir):
         for sample in wds.WebDataset(str(shard), shardshuffle=False):

@@ -1,0 +1,126 @@
+"""Robot oracle diagnostic (issue 10): does the action-supervised transformer fail because it does
+not generalise, or because it does not fit its own demonstrations?
+
+1. Closed-loop success from the reset seeds of the first training episodes (layouts it trained
+   on, training phrasings) against the eval stage's fresh seeds (``RobotEvalData.jobs``), the
+   same number of rollouts per task, at most ``--max-steps`` steps.
+2. Open loop on the recorded frames of the first training episodes: the oracle's action against
+   the recorded one (MSE of the six continuous dims over the first ``--open-loop-steps`` steps).
+
+    .venv/bin/python -m benchmarks.robot_oracle --ckpt runs/robot/ar_oracle/checkpoints/best.ckpt
+
+Action labels are read here, by a diagnostic of the action-supervised baseline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import webdataset as wds
+
+from data_recipes.robot_samples import untile
+from videoworld.data.shards import decode_member, list_shards
+from videoworld.envs.tabletop import TabletopEnv
+from videoworld.envs.tasks import get_task
+from videoworld.evaluate.robot_data import RobotEvalData
+from videoworld.evaluate.robot_module import RobotEvalModule
+
+
+def training_episodes(split_dir: Path, n: int) -> list[dict]:
+    """The first ``n`` recorded episodes: ``meta`` (task, seed, instruction), frames, actions."""
+    out: list[dict] = []
+    for shard in list_shards(split_dir):
+        for s in wds.WebDataset(str(shard), shardshuffle=False):
+            out.append(
+                {
+                    "meta": decode_member("meta.json", s["meta.json"]),
+                    "frames": untile(decode_member("frames.png", s["frames.png"])),
+                    "actions": decode_member("actions.npy", s["actions.npy"]),
+                }
+            )
+            if len(out) == n:
+                return out
+    raise SystemExit(f"{split_dir} has {len(out)} episodes < {n}: run 'make data DOMAIN=robot'")
+
+
+def success(module: RobotEvalModule, jobs: list[dict], batch: int) -> str:
+    recs = [
+        r for k in range(0, len(jobs), batch) for r in module.rollout("oracle", jobs[k : k + batch])
+    ]
+    groups: dict[str, list[bool]] = {}
+    for r in recs:
+        groups.setdefault(r["group"], []).append(r["success"])
+    per = ", ".join(f"{g} {sum(v)}/{len(v)}" for g, v in sorted(groups.items()))
+    return f"{sum(r['success'] for r in recs)}/{len(recs)} ({per})"
+
+
+@torch.no_grad()
+def open_loop(agent, episode: dict, steps: int) -> tuple[float, np.ndarray, np.ndarray]:
+    """Feed the recorded frames one by one -> (continuous MSE, first prediction, first label)."""
+    frames, acts = episode["frames"], episode["actions"]
+    agent.reset(frames[:1], [episode["meta"]["instruction"]], [None], [0])
+    pred = np.stack([agent.act(frames[t][None], [0])[0] for t in range(min(steps, len(acts)))])
+    err = float(((pred[:, :6] - acts[: len(pred), :6]) ** 2).mean())
+    return err, pred[0, :6], acts[0, :6]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--ckpt", type=Path, default=Path("runs/robot/ar_oracle/checkpoints/best.ckpt")
+    )
+    parser.add_argument(
+        "--tokenizer", type=Path, default=Path("runs/robot/tokenizer/checkpoints/best.ckpt")
+    )
+    parser.add_argument("--data", type=Path, default=Path("data/robot"))
+    parser.add_argument("--per-task", type=int, default=3, help="rollouts per task and layout kind")
+    parser.add_argument("--max-steps", type=int, default=180)
+    parser.add_argument("--open-loop-episodes", type=int, default=3)
+    parser.add_argument("--open-loop-steps", type=int, default=40)
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    module = RobotEvalModule(
+        agents=["oracle"],
+        oracle_ckpt=args.ckpt,
+        tokenizer_ckpt=args.tokenizer,
+        max_steps=args.max_steps,
+        videos_per_group=0,
+    )
+    module.setup("test")
+    fresh = RobotEvalData(
+        data_dir=args.data, rollouts_per_task=args.per_task, instruction_splits=["train"]
+    ).jobs()
+    episodes = training_episodes(args.data / "episodes" / "train", 12 * args.per_task)
+    seen = [
+        {
+            "task": e["meta"]["task"],
+            "group": get_task(e["meta"]["task"]).group,
+            "seed": e["meta"]["seed"],
+            "instruction_split": "train",
+            "index": i,
+        }
+        for i, e in enumerate(episodes)
+    ]
+    for name, jobs in (("training layouts", seen), ("fresh layouts", fresh)):
+        t0 = time.time()
+        print(f"{name}: {success(module, jobs, 12)} in {time.time() - t0:.0f} s", flush=True)
+    np.set_printoptions(precision=2, suppress=True)
+    env = TabletopEnv(image_size=module.image_size)
+    for e in episodes[: args.open_loop_episodes]:
+        obs, _ = env.reset(seed=e["meta"]["seed"], options={"task": e["meta"]["task"]})
+        gap = int(np.abs(obs["rgb_static"].astype(int) - e["frames"][0].astype(int)).max())
+        err, first, label = open_loop(module.agents["oracle"], e, args.open_loop_steps)
+        print(
+            f"open loop, episode {e['meta']['episode']} ({e['meta']['task']}): MSE {err:.4f} over "
+            f"{args.open_loop_steps} steps; first action predicted {first[:3]}, recorded "
+            f"{label[:3]}; env reset vs recorded frame 0: max pixel difference {gap}"
+        )
+
+
+if __name__ == "__main__":
+    main()
