@@ -189,10 +189,20 @@ def main(argv: list[str] | None = None) -> None:
 
         model.quantize = unrounded
     params = list(model.parameters())
+    if args.oracle_codes and model.decoder.code_table is not None:
+        p.error(
+            "--oracle-codes replaces the code ids too: add --overrides '{\"code_table\": false}'"
+        )
     if args.oracle_codes:
         moves = torch.nn.Embedding(82, kw["channels"][-1])
         params += list(moves.parameters())
-    opt = torch.optim.AdamW(params, lr=lr, weight_decay=0.01, betas=(0.9, 0.99))
+    table = model.decoder.code_table
+    tids = {id(q) for q in table.parameters()} if table is not None else set()
+    groups = [{"params": [q for q in params if id(q) not in tids]}]
+    if tids:  # the config's code_table_lr_scale, as LDMModule.configure_optimizers
+        scale = float(init.get("code_table_lr_scale", 1.0))
+        groups.append({"params": list(table.parameters()), "lr": lr * scale, "weight_decay": 0.0})
+    opt = torch.optim.AdamW(groups, lr=lr, weight_decay=0.01, betas=(0.9, 0.99))
 
     def schedule(step: int) -> float:  # 100 warm-up steps, then cosine to 5%
         cos = 0.5 * (1 + np.cos(np.pi * min(step, args.steps) / args.steps))

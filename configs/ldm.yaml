@@ -48,6 +48,13 @@
 # (`benchmarks/ldm_ablation.py --ckpt runs/go/ldm/checkpoints/best.ckpt --val-clips 512`): 4.3% of
 # the clips capture stones and the captures are never drawn; 132 of 489 new stones (27%) are drawn
 # too faintly to read (all read as empty, none at a wrong point).
+# Session 7: code_table (a learned [C, 8, 8] map per code id added to code_map's output; its own
+# lr, x code_table_lr_scale; see videoworld/ldm/model.py). The faint stones are the linear
+# code_map's: it can only draw combinations of 6 maps. Same harness, one seed each, next board
+# at 1000 steps: without it 52.5%; with it, table lr x1 56.8%, x10 69.5%, x20 58.8%, x50 43.5%;
+# a 64-wide vector per id before code_map instead of a map (x10) 31% at 500 (x10 map: 51%).
+# x10 with --steps 3000: 72.5% at 1000, 77.5% at 1500, 81.0% at 2000 (without: 57.8 / 65.5 / 67.2).
+# fused_adamw: the table's 16.7M weights cost 150 ms per AdamW step unfused, 21 ms fused (1 thread).
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -96,6 +103,9 @@ model:
     first_frame_skip: true
     code_map: true
     fsq_batchnorm: true
+    code_table: true
+    code_table_lr_scale: 10.0
+    fused_adamw: true
     l1_weight: 0.0
     lr: 3.0e-3
     weight_decay: 0.01

@@ -140,6 +140,51 @@ def test_decoder_is_causal_in_time(kw):
             )
 
 
+def test_code_table_is_causal_and_needs_the_ids():
+    """With ``code_table`` frame k still depends on codes 1..k only, and an id alone (same code
+    vector) changes the frame it belongs to."""
+    kw = {"temporal_cumsum": True, "first_frame_skip": True, "code_map": True}
+    model = tiny_model(**kw, code_table=True)
+    assert model.decoder.code_table.num_embeddings == model.num_codes
+    torch.manual_seed(4)
+    for p in model.decoder.parameters():
+        torch.nn.init.normal_(p, std=0.2)
+    first_f, first = torch.randn(2, 16, 4, 4), torch.rand(2, 3, 32, 32) * 2 - 1
+    zq = torch.randn(2, model.H, 16)
+    ids = torch.randint(0, model.num_codes, (2, model.H))
+    with torch.no_grad():
+        rec = model.decode(zq, first_f, first, ids)
+        for k in range(model.H):
+            ids2 = ids.clone()
+            ids2[:, k] = (ids[:, k] + 1) % model.num_codes
+            rec2 = model.decode(zq, first_f, first, ids2)
+            assert torch.equal(rec2[:, : k + 1], rec[:, : k + 1])
+            assert not torch.equal(rec2[:, k + 1], rec[:, k + 1]), f"frame {k + 1} ignores id {k}"
+    with pytest.raises(ValueError, match="pass the code ids"):
+        model.decode(zq, first_f, first)
+    with pytest.raises(ValueError, match="set code_map: true"):
+        tiny_model(code_table=True)
+
+
+def test_code_table_learning_rate_group():
+    module = LDMModule(
+        **{**smoke_model_args(), "lr": 1e-3},
+        code_map=True,
+        code_table=True,
+        code_table_lr_scale=10.0,
+        fused_adamw=True,
+    )
+    opt = module.configure_optimizers()["optimizer"]
+    assert opt.defaults["fused"] is True
+    groups = opt.param_groups
+    table = module.model.decoder.code_table.weight
+    (tg,) = [g for g in groups if any(p is table for p in g["params"])]
+    assert len(tg["params"]) == 1 and tg["weight_decay"] == 0.0
+    assert tg["initial_lr"] == pytest.approx(1e-2)
+    others = [p for g in groups if g is not tg for p in g["params"]]
+    assert len(others) == len(list(module.parameters())) - 1
+
+
 def test_first_frame_skip_draws_changes_on_the_first_frame():
     """At initialisation (zero last layer) every reconstructed frame is the first frame."""
     model = tiny_model(temporal_cumsum=True, first_frame_skip=True, code_map=True)
@@ -191,9 +236,13 @@ def test_shapes_for_both_domains(domain, H, size):
         module.codes(torch.zeros(1, 2 + H, 3, size, size, dtype=torch.uint8))
 
 
-def test_reconstruct_matches_the_full_forward_pass():
+@pytest.mark.parametrize("table", [False, True])
+def test_reconstruct_matches_the_full_forward_pass(table):
     """The decoder from the first frame alone (causality) gives the training-time reconstruction."""
-    module = LDMModule(**{**smoke_model_args(), "board_reader": None}).eval()
+    extra = {"code_map": True, "code_table": True} if table else {}
+    module = LDMModule(**{**smoke_model_args(), "board_reader": None, **extra}).eval()
+    if table:  # a non-zero table, so that reconstruct() must look the ids up to match
+        torch.nn.init.normal_(module.model.decoder.code_table.weight, std=0.5)
     frames = torch.randint(0, 256, (2, 1 + module.H, 3, TINY_SIZE, TINY_SIZE), dtype=torch.uint8)
     with torch.no_grad():
         recon, _, ids = module.model(frames.float() / 127.5 - 1)

@@ -180,10 +180,17 @@ class Decoder(nn.Module):
         position_embedding: bool,
         temporal_cumsum: bool,
         code_map: bool = False,
+        code_table: int = 0,
     ) -> None:
         super().__init__()
         top = channels[-1]
+        if code_table and not code_map:
+            raise ValueError("code_table adds to code_map's output: set code_map: true as well")
         self.code_map = nn.Linear(top, top * grid * grid) if code_map else None
+        # a learned [C, h', w'] map per code id (zero at init), added to code_map's output
+        self.code_table = nn.Embedding(code_table, top * grid * grid) if code_table else None
+        if self.code_table is not None:
+            nn.init.zeros_(self.code_table.weight)
         self.patch, self.temporal_cumsum = patch, temporal_cumsum
         self.pe = nn.Parameter(torch.zeros(top, 1, grid, grid)) if position_embedding else None
         self.mid = nn.Sequential(*(ResBlock(top, kt, dilation=d) for d in mid_dilations))
@@ -206,10 +213,15 @@ class Decoder(nn.Module):
             nn.init.zeros_(layers[-1].conv.weight)
             nn.init.zeros_(layers[-1].conv.bias)
 
-    def forward(self, z: Tensor, first_f: Tensor) -> Tensor:
+    def forward(self, z: Tensor, first_f: Tensor, ids: Tensor | None = None) -> Tensor:
         gh, gw = first_f.shape[-2:]
         if self.code_map is not None:  # a learned map per code instead of one vector everywhere
-            z = rearrange(self.code_map(z), "b h (c y x) -> b c h y x", y=gh, x=gw)
+            m = self.code_map(z)
+            if self.code_table is not None:
+                if ids is None:
+                    raise ValueError("this LDM decoder has a code_table: pass the code ids")
+                m = m + self.code_table(ids.long()).to(m.dtype)
+            z = rearrange(m, "b h (c y x) -> b c h y x", y=gh, x=gw)
         else:
             z = repeat(z, "b h c -> b c h y x", y=gh, x=gw)  # repeat_interleave over h' and w'
         x = torch.cat([first_f[:, :, None], z], dim=2)
@@ -262,6 +274,13 @@ class LatentDynamicsModel(nn.Module):
             ``project_in`` and its tanh bound (not in Alg. 1): every FSQ dimension then spreads over
             its levels instead of a few bins; ``code_batchnorm`` normalises the C-wide z before the
             projection, which leaves the scale of the ``len(levels)`` projected dims free.
+        code_table: with ``code_map``, a learned ``[C, h', w']`` map per code id (an embedding
+            of ``num_codes`` rows, zero at init) is added to the code's map (not in Alg. 1). The
+            linear ``code_map`` of ``len(levels)`` quantised numbers can only draw a combination
+            of ``len(levels)`` maps, so a code has to be laid out in a way a linear map can
+            read; the table lets the decoder draw any picture for any id. The encoder still
+            learns only through the quantised vector (straight-through), and the codes stay the
+            only route for the future frames: the bottleneck is unchanged.
     """
 
     def __init__(
@@ -286,6 +305,7 @@ class LatentDynamicsModel(nn.Module):
         first_frame_skip: bool = False,
         code_map: bool = False,
         fsq_batchnorm: bool = False,
+        code_table: bool = False,
     ) -> None:
         super().__init__()
         channels, levels = list(channels), list(levels)
@@ -325,6 +345,7 @@ class LatentDynamicsModel(nn.Module):
             decoder_pe,
             temporal_cumsum,
             code_map,
+            self.fsq.codebook_size if code_table else 0,
         )
         # (with first_frame_skip and temporal_cumsum no frame needs the first frame's features)
         reach = 1 + sum(m.time_pad for m in self.decoder.modules() if isinstance(m, CausalConv3d))
@@ -353,11 +374,18 @@ class LatentDynamicsModel(nn.Module):
         codes = self.fsq.quantize(u)
         return self.fsq.project_out(codes), self.fsq.codes_to_indices(codes).long()
 
-    def decode(self, zq: Tensor, first_f: Tensor, first_frame: Tensor | None = None) -> Tensor:
+    def decode(
+        self,
+        zq: Tensor,
+        first_f: Tensor,
+        first_frame: Tensor | None = None,
+        ids: Tensor | None = None,
+    ) -> Tensor:
         """zq [B, H, C], first_f [B, C, h', w'] -> reconstruction [B, 1+H, 3, S, S]. With
         ``first_frame_skip`` the first frame's pixels ``first_frame [B, 3, S, S]`` are added to
         every output frame (the decoder then draws changes only)."""
-        out = rearrange(self.decoder(zq.to(first_f.dtype), first_f), "b c t y x -> b t c y x")
+        out = self.decoder(zq.to(first_f.dtype), first_f, ids)
+        out = rearrange(out, "b c t y x -> b t c y x")
         if self.first_frame_skip:
             if first_frame is None:
                 raise ValueError("this LDM has first_frame_skip: pass first_frame to decode()")
@@ -375,4 +403,4 @@ class LatentDynamicsModel(nn.Module):
     def forward(self, video: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         z, f = self.encode(video)
         zq, ids = self.quantize(z)
-        return self.decode(zq, f[:, :, 0], video[:, 0]), zq, ids
+        return self.decode(zq, f[:, :, 0], video[:, 0], ids), zq, ids

@@ -52,9 +52,13 @@ class LDMModule(L.LightningModule):
         image_size: frame side in pixels; must equal the shards' image size.
         patch, channels, levels, kt, res_blocks, mid_dilations, heads, decoder_pe, temporal_cumsum,
             change_values, code_gain, code_batchnorm, change_reference, change_only, value_pe,
-            first_frame_skip, code_map, fsq_batchnorm: the network, see
-            :class:`~videoworld.ldm.model.LatentDynamicsModel` (the last eleven are
+            first_frame_skip, code_map, fsq_batchnorm, code_table: the network, see
+            :class:`~videoworld.ldm.model.LatentDynamicsModel` (the last twelve are
             deviations from Alg. 1, off by default; ``docs/ARCHITECTURE.md`` says why).
+        code_table_lr_scale: the learning rate of ``code_table`` relative to ``lr`` (its rows
+            are updated only in the steps whose batch uses their code id), without weight decay.
+        fused_adamw: torch's fused AdamW kernel (same update; on this CPU it steps the 16.7M
+            weights of the default Go ``code_table`` in 21 ms instead of 150 ms).
         l1_weight: weight of an extra L1 term (the release adds L1 + LPIPS + GAN; 0 = the
             paper's MSE only; LPIPS and GAN are not implemented: no downloadable weights here).
         change_weight: > 0 weights the MSE towards pixels that differ from the first frame
@@ -90,6 +94,9 @@ class LDMModule(L.LightningModule):
         first_frame_skip: bool = False,
         code_map: bool = False,
         fsq_batchnorm: bool = False,
+        code_table: bool = False,
+        code_table_lr_scale: float = 1.0,
+        fused_adamw: bool = False,
         l1_weight: float = 0.0,
         change_weight: float = 0.0,
         lr: float = 2e-3,
@@ -124,6 +131,7 @@ class LDMModule(L.LightningModule):
             first_frame_skip=first_frame_skip,
             code_map=code_map,
             fsq_batchnorm=fsq_batchnorm,
+            code_table=code_table,
         )
         self._evidence: Evidence | None = None
 
@@ -163,8 +171,8 @@ class LDMModule(L.LightningModule):
         uint8 [B, 1+h, 3, S, S] (frame 0 reconstructed too)."""
         x = to_float(first_frame).to(self.device)[:, None]
         first_f = self.model.encoder(rearrange(x, "b t c y x -> b c t y x"))[:, :, 0]
-        zq = self.model.ids_to_z(ids.to(self.device))
-        return to_uint8(self.model.decode(zq, first_f, x[:, 0]))
+        ids = ids.to(self.device)
+        return to_uint8(self.model.decode(self.model.ids_to_z(ids), first_f, x[:, 0], ids))
 
     def _check_frames(self, frames: Tensor) -> None:
         if frames.ndim != 5 or frames.shape[2] != 3 or frames.shape[-1] != self.hparams.image_size:
@@ -212,8 +220,23 @@ class LDMModule(L.LightningModule):
 
     def configure_optimizers(self):
         hp = self.hparams
+        table = self.model.decoder.code_table
+        table_ids = {id(p) for p in table.parameters()} if table is not None else set()
+        groups = [{"params": [p for p in self.parameters() if id(p) not in table_ids]}]
+        if table is not None:
+            groups.append(
+                {
+                    "params": list(table.parameters()),
+                    "lr": hp.lr * hp.code_table_lr_scale,
+                    "weight_decay": 0.0,
+                }
+            )
         opt = torch.optim.AdamW(
-            self.parameters(), lr=hp.lr, weight_decay=hp.weight_decay, betas=tuple(hp.betas)
+            groups,
+            lr=hp.lr,
+            weight_decay=hp.weight_decay,
+            betas=tuple(hp.betas),
+            fused=hp.fused_adamw or None,
         )
         total = (
             max(int(self.trainer.estimated_stepping_batches), 1) if self._trainer is not None else 1
