@@ -53,8 +53,12 @@
 # code_map's: it can only draw combinations of 6 maps. Same harness, one seed each, next board
 # at 1000 steps: without it 52.5%; with it, table lr x1 56.8%, x10 69.5%, x20 58.8%, x50 43.5%;
 # a 64-wide vector per id before code_map instead of a map (x10) 31% at 500 (x10 map: 51%).
-# x10 with --steps 3000: 72.5% at 1000, 77.5% at 1500, 81.0% at 2000 (without: 57.8 / 65.5 / 67.2).
-# fused_adamw: the table's 16.7M weights cost 150 ms per AdamW step unfused, 21 ms fused (1 thread).
+# x10 with --steps 3000: 72.5% at 1000, 77.5% at 1500, 81.0% at 2000, 84.0% at 3000 (without:
+# 57.8 / 65.5 / 67.2 / 69.0). In `make all` (session 7, fresh clone, 512 val clips): mse_ratio
+# 0.419, next board 83.0% (bar 95%, NOT met; session 3: 0.544, 71.5%), distinct codes per step
+# 100-168. Captures (4.75% of clips) are still never drawn.
+# fused_adamw: the table's 16.7M weights cost 421 ms per AdamW step unfused, 28 ms fused (1 thread,
+# shared cores: `python -m benchmarks.ldm_step`).
 seed_everything: 0
 trainer:
   accelerator: cpu

@@ -10,6 +10,7 @@ The end-to-end test writes a tiny robot dataset (one task, 32 px, H = 2, a clip 
 from __future__ import annotations
 
 import json
+from itertools import islice
 from pathlib import Path
 
 import pytest
@@ -125,6 +126,19 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
             ["fit", "--config", str(SMOKE / f"{stage}.yaml"), *(short if stage == "idm" else quiet)]
         )
         assert (runs / stage / "checkpoints" / "best.ckpt").is_file(), stage
+    # the oracle's action chunks, read off the exported shards: step k's next `chunk` actions
+    import torch
+
+    from videoworld.data.shards import first_members
+
+    data = robot_root / "data" / "robot"
+    (w,) = islice(OracleRobotData(data_dir=data, steps=2, chunk=2).dataset("train", False), 1)
+    metas = first_members(data / "frames" / "train", "meta.json", 2)
+    assert w["actions"].shape == (2, 2, 7)
+    for k in range(2):
+        torch.testing.assert_close(w["actions"][k], torch.tensor(metas[k]["actions"][:2]))
+    with pytest.raises(ValueError, match="use chunk <= H"):
+        next(iter(OracleRobotData(data_dir=data, steps=2, chunk=3).dataset("train", False)))
     main(["test", "--config", str(SMOKE / "eval.yaml")])
     results = json.loads((runs / "eval" / "eval.json").read_text())
     assert set(results["summary"]) == {"expert", "oracle", "video-only", "videoworld", "random"}
@@ -137,6 +151,40 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
     assert f"at most {results['max_steps']} steps" in report  # the limit the rollouts ran under
     assert (runs / "robot_success.png").is_file()
     assert list((runs / "eval" / "videos").glob("videoworld_open_close_*.mp4"))
+
+
+def test_temporal_ensemble_weighs_the_chunks_that_cover_now():
+    """ACT's ensemble: the chunk made j steps ago contributes its row j, oldest weighted most."""
+    import torch
+
+    from videoworld.evaluate.robot_agent import temporal_ensemble
+
+    chunks = [torch.full((3, 7), 0.0), torch.full((3, 7), 1.0), torch.full((3, 7), 2.0)]
+    chunks[0][2], chunks[1][1], chunks[2][0] = 10.0, 20.0, 30.0  # the rows that cover now
+    assert torch.allclose(temporal_ensemble(chunks, 0.0), torch.full((7,), 20.0))
+    w = torch.exp(-torch.tensor([0.0, 1.0, 2.0]))
+    want = (w * torch.tensor([10.0, 20.0, 30.0])).sum() / w.sum()
+    assert torch.allclose(temporal_ensemble(chunks, 1.0), want.expand(7))
+    assert torch.equal(temporal_ensemble(chunks[2:], 5.0), chunks[2][0])  # one chunk: its first
+
+
+def test_oracle_chunk_shapes_and_a_mismatched_batch():
+    import torch
+    import yaml
+
+    from videoworld.ar.oracle import OracleModule
+
+    init = yaml.safe_load((SMOKE / "ar_oracle.yaml").read_text())["model"]["init_args"]
+    oracle = OracleModule(**{**init, "chunk": 2})
+    tokens = torch.randint(0, 1000, (3, 2, 4, 4))
+    assert oracle(tokens, ["open the drawer"] * 3).shape == (3, 2, 2, 7)
+    assert oracle.predict_chunk(tokens, ["open the drawer"] * 3).shape == (3, 2, 7)
+    action = oracle.predict_action(tokens, ["open the drawer"] * 3)
+    assert action.shape == (3, 7) and set(action[:, 6].tolist()) <= {-1.0, 1.0}
+    batch = {"tokens": tokens, "instruction": ["open"] * 3, "actions": torch.zeros(3, 2, 2, 7)}
+    assert torch.isfinite(oracle.loss(batch)[0])
+    with pytest.raises(ValueError, match="set data.init_args.chunk"):
+        oracle.loss({**batch, "actions": torch.zeros(3, 2, 7)})
 
 
 def test_eval_seeds_avoid_recorded_episodes(robot_root):

@@ -5,7 +5,10 @@ sequence of K steps ``<instr> <im_start> [frame tokens] <im_end>`` (the layout o
 :class:`~videoworld.ar.vocab.RobotLayout` with ``predict: video``, i.e. without codes), but the
 training signal is the expert's action: a linear head on the hidden state at each step's
 ``<im_end>`` regresses the 7-D relative action of that step (MSE on xyz/Euler, binary
-cross-entropy on the gripper, as the robot IDM). It reads action labels on every training
+cross-entropy on the gripper, as the robot IDM). With ``chunk`` > 1 it regresses the next
+``chunk`` actions from each step (action chunking, Zhao et al., 2023, "ACT"), and the closed loop
+executes the temporal ensemble of the chunks that cover the current step
+(:class:`~videoworld.evaluate.robot_agent.OracleAgent`). It reads action labels on every training
 episode (``OracleRobotData``): the upper reference that VideoWorld, trained without labels except
 for its small IDM subset, is compared against. Same config sizes and step budget as the AR.
 """
@@ -27,6 +30,16 @@ from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.vocab import IM_END, INSTR, RobotLayout, Vocab, WordVocab
 
 ACTION_DIM, GRIPPER = 7, 6
+
+
+def to_action(out: torch.Tensor) -> torch.Tensor:
+    """Raw outputs [..., 7] -> env actions: xyz/Euler clamped to [-1, 1], the gripper logit to +-1."""
+    out = out.clone()
+    out[..., :GRIPPER] = out[..., :GRIPPER].clamp(-1, 1)
+    out[..., GRIPPER] = torch.where(out[..., GRIPPER] > 0, 1.0, -1.0)
+    return out
+
+
 DEFAULT_MODEL, DEFAULT_LAYOUT, DEFAULT_OPTIM = (
     TransformerConfig(),
     LayoutConfig(domain="robot"),
@@ -43,6 +56,10 @@ class OracleModule(L.LightningModule):
             are ignored: no codes).
         optim: AdamW and its warm-up/decay schedule (as the AR stage).
         gripper_weight: weight of the gripper's binary cross-entropy against the MSE.
+        chunk: actions regressed from each step (1 = that step's only; at most the clips' H).
+        ensemble_decay: the closed loop averages the predictions for the current step made by
+            the last ``chunk`` calls, the j-th oldest weighted by ``exp(-ensemble_decay * j)``
+            (ACT's ``m``: 0 = a plain mean; large = the oldest chunk only).
     """
 
     def __init__(
@@ -51,6 +68,8 @@ class OracleModule(L.LightningModule):
         layout: LayoutConfig = DEFAULT_LAYOUT,
         optim: OptimConfig = DEFAULT_OPTIM,
         gripper_weight: float = 0.1,
+        chunk: int = 1,
+        ensemble_decay: float = 0.01,
     ) -> None:
         super().__init__()
         model, layout = as_dataclass(TransformerConfig, model), as_dataclass(LayoutConfig, layout)
@@ -76,7 +95,10 @@ class OracleModule(L.LightningModule):
             )
         self.words = WordVocab(layout.words)
         self.net = Transformer(model, self.vocab.size, len(self.words), INSTR)
-        self.action_head = nn.Linear(model.d_model, ACTION_DIM)
+        if chunk < 1:
+            raise ValueError(f"chunk must be >= 1 (actions per step), got {chunk}")
+        self.chunk = chunk
+        self.action_head = nn.Linear(model.d_model, chunk * ACTION_DIM)
         # the <im_end> position of every step: its hidden state has seen the step's whole frame
         self.register_buffer(
             "act_pos",
@@ -85,25 +107,32 @@ class OracleModule(L.LightningModule):
         )
 
     def forward(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
-        """``tokens`` [B, k, h, w] (k <= K) -> raw action outputs [B, k, 7] (gripper as a logit)."""
+        """``tokens`` [B, k, h, w] (k <= K) -> raw action outputs [B, k, chunk, 7] (gripper as a
+        logit): from each step, its action and the ``chunk - 1`` after it."""
         check_history(tokens.shape[1], self.cfg.steps, exact=self.training)
         tokens = rearrange(tokens.to(self.device).long(), "b k ... -> b k (...)")
         ids = self.layout.build(tokens)
         words = self.words.encode(instruction, self.cfg.max_words).to(self.device)
         hidden = self.net(ids, words=words)
         pos = self.act_pos[: tokens.shape[1]]
-        return self.action_head(hidden[:, pos].float())
+        out = self.action_head(hidden[:, pos].float())
+        return rearrange(out, "b k (c a) -> b k c a", c=self.chunk)
 
     @torch.no_grad()
-    def predict_action(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
-        """History ``tokens`` [B, k, h, w] -> the action of its last step [B, 7] (gripper +-1)."""
+    def predict_chunk(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
+        """History ``tokens`` [B, k, h, w] -> the raw chunk of its last step [B, chunk, 7]
+        (xyz/Euler clamped to [-1, 1], the gripper still a logit)."""
         was = self.training
         self.eval()
         out = self(tokens, instruction)[:, -1].clone()
         self.train(was)
-        out[:, :GRIPPER] = out[:, :GRIPPER].clamp(-1, 1)
-        out[:, GRIPPER] = torch.where(out[:, GRIPPER] > 0, 1.0, -1.0)
+        out[..., :GRIPPER] = out[..., :GRIPPER].clamp(-1, 1)
         return out
+
+    @torch.no_grad()
+    def predict_action(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
+        """History ``tokens`` [B, k, h, w] -> the action of its last step [B, 7] (gripper +-1)."""
+        return to_action(self.predict_chunk(tokens, instruction)[:, 0])
 
     def loss(self, batch: dict) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         if int(batch["tokens"].max()) >= self.cfg.frame_vocab:
@@ -112,6 +141,13 @@ class OracleModule(L.LightningModule):
                 f"{self.cfg.frame_vocab}: set layout.frame_vocab to the tokenizer's codebook_size"
             )
         out, target = self(batch["tokens"], batch["instruction"]), batch["actions"].float()
+        if target.ndim == 3:  # [B, K, 7]: one action per step
+            target = target[:, :, None]
+        if target.shape[2] != self.chunk:
+            raise ValueError(
+                f"the batch has {target.shape[2]} actions per step, the oracle's chunk is "
+                f"{self.chunk}: set data.init_args.chunk to model.init_args.chunk"
+            )
         mse = F.mse_loss(out[..., :GRIPPER], target[..., :GRIPPER])
         bce = F.binary_cross_entropy_with_logits(
             out[..., GRIPPER], (target[..., GRIPPER] > 0).float()
@@ -119,6 +155,8 @@ class OracleModule(L.LightningModule):
         acc = ((out[..., GRIPPER] > 0) == (target[..., GRIPPER] > 0)).float().mean()
         return mse + self.hparams.gripper_weight * bce, {
             "mse": mse.detach(),
+            # the step's own action only: comparable between chunk sizes
+            "mse_first": F.mse_loss(out[:, :, 0, :GRIPPER], target[:, :, 0, :GRIPPER]).detach(),
             "bce": bce.detach(),
             "gripper_acc": acc,
         }

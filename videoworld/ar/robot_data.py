@@ -219,8 +219,14 @@ class ARRobotData(ShardDataModule):
                 np.stack([p["codes.npy"] for p in parts]).astype(np.int64)
             )
         if self.with_actions:
-            acts = np.stack([np.asarray(p["meta.json"]["actions"][0], np.float32) for p in parts])
-            out["actions"] = torch.from_numpy(acts)
+            c = self.chunk
+            acts = [np.asarray(p["meta.json"]["actions"][:c], np.float32) for p in parts]
+            if any(len(a) < c for a in acts):
+                raise ValueError(
+                    f"chunk {c} needs {c} actions per clip; the clips of {window['__key__']} hold "
+                    f"{min(len(a) for a in acts)} (their H): use chunk <= H"
+                )
+            out["actions"] = torch.from_numpy(np.stack(acts) if c > 1 else np.stack(acts)[:, 0])
         key = window["__key__"]
         ep = episode_of(key)
         if ep not in instructions:
@@ -240,5 +246,10 @@ class OracleRobotData(ARRobotData):
     label_free: ClassVar[bool] = False
     with_actions: ClassVar[bool] = True
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, chunk: int = 1, **kwargs: Any) -> None:
+        """``chunk``: actions per step, ``[K, chunk, 7]`` (``chunk`` > 1, for the oracle's action
+        chunking; the clips' next H actions bound it), else ``[K, 7]``."""
         super().__init__(ldm="none", **kwargs)  # tokens and actions; the oracle reads no codes
+        if chunk < 1:
+            raise ValueError(f"chunk must be >= 1, got {chunk}")
+        self.chunk = chunk

@@ -199,13 +199,39 @@ class VideoWorldAgent(HistoryAgent):
 
 class OracleAgent(HistoryAgent):
     """The action-supervised transformer (:class:`~videoworld.ar.oracle.OracleModule`): history
-    of frame tokens + instruction -> action, no generated frames, no IDM."""
+    of frame tokens + instruction -> action, no generated frames, no IDM. An oracle trained with
+    ``chunk`` > 1 predicts the next ``chunk`` actions every step; the action executed is the
+    weighted mean of the predictions made for this step by the last ``chunk`` calls (ACT's
+    temporal ensemble, the oldest weighted most for ``ensemble_decay`` > 0)."""
 
     def __init__(self, oracle, tokenizer, name: str = "oracle") -> None:
         super().__init__(tokenizer, oracle.cfg.steps)
         self.oracle, self.name = oracle.eval(), name
+        self.chunk = getattr(oracle, "chunk", 1)
+        self.decay = float(oracle.hparams.get("ensemble_decay", 0.0))
+
+    def reset(self, obs, instructions, envs, seeds) -> None:
+        super().reset(obs, instructions, envs, seeds)
+        self.past: list[list[torch.Tensor]] = [[] for _ in instructions]  # newest last
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, active: Sequence[int]) -> np.ndarray:
+        from videoworld.ar.oracle import to_action
+
         hist, _ = self.observe(obs, active)
-        return self.oracle.predict_action(hist, self.instr(active)).cpu().numpy()
+        chunks = self.oracle.predict_chunk(hist, self.instr(active)).cpu()  # [b, chunk, 7]
+        out = []
+        for row, i in enumerate(active):
+            self.past[i] = (self.past[i] + [chunks[row]])[-self.chunk :]
+            out.append(temporal_ensemble(self.past[i], self.decay))
+        return to_action(torch.stack(out)).numpy()
+
+
+def temporal_ensemble(chunks: Sequence[torch.Tensor], decay: float) -> torch.Tensor:
+    """ACT's temporal ensemble. ``chunks``: the chunks [chunk, 7] predicted at the last ``n``
+    steps, oldest first (``n`` <= chunk); the j-th oldest was made ``n-1-j`` steps ago, so its
+    row ``n-1-j`` is its action for now. Returns their mean weighted by ``exp(-decay * j)``."""
+    n = len(chunks)
+    preds = torch.stack([c[n - 1 - j] for j, c in enumerate(chunks)])
+    w = torch.exp(-decay * torch.arange(n, dtype=torch.float32))
+    return (w[:, None] * preds).sum(0) / w.sum()

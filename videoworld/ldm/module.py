@@ -57,8 +57,8 @@ class LDMModule(L.LightningModule):
             deviations from Alg. 1, off by default; ``docs/ARCHITECTURE.md`` says why).
         code_table_lr_scale: the learning rate of ``code_table`` relative to ``lr`` (its rows
             are updated only in the steps whose batch uses their code id), without weight decay.
-        fused_adamw: torch's fused AdamW kernel (same update; on this CPU it steps the 16.7M
-            weights of the default Go ``code_table`` in 21 ms instead of 150 ms).
+        fused_adamw: torch's fused AdamW kernel (same update; on the 2-core CPU it steps the
+            17.4M weights of the Go default with its ``code_table`` in 28 ms instead of 421 ms).
         l1_weight: weight of an extra L1 term (the release adds L1 + LPIPS + GAN; 0 = the
             paper's MSE only; LPIPS and GAN are not implemented: no downloadable weights here).
         change_weight: > 0 weights the MSE towards pixels that differ from the first frame
