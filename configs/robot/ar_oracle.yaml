@@ -4,6 +4,12 @@
 # 1200 steps of batch 16 (19,200 windows, ~0.36 passes over the 53,518 training steps of the
 # 1152-episode recipe; 1.4 passes over the 288 episodes of session 4): the three robot
 # transformers share the 90-minute main-job budget with the closed-loop rollouts.
+# chunk 8 (session 7): the head regresses each step's next 8 actions (ACT's action chunking) and
+# the closed loop executes their temporal ensemble. The eval stage's 72 rollouts, oracle only,
+# 1200 steps each (`videoworld test --config configs/robot/eval.yaml --model.init_args.agents
+# '[oracle]' ...`): chunk 1 29.2% (seed 0, session 6's main job) and 18.1% (seed 1); chunk 4
+# 26.4% (seed 0); chunk 8 36.1% (seed 0) and 38.9% (seed 1). Pooled, chunk 8 54 of 144 against
+# chunk 1 34 of 144.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -34,6 +40,8 @@ model:
     layout: {domain: robot, frame_vocab: 1000, code_vocab: 4096, H: 9, grid: [8, 8], steps: 3, max_words: 10, words: [block, blue, button, by, close, closed, down, drawer, green, handle, in, it, led, left, light, lightbulb, move, "off", "on", open, pink, press, pull, push, pushing, red, right, switch, the, to, turn, up, yellow]}
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
     gripper_weight: 0.1
+    chunk: 8
+    ensemble_decay: 0.01
 data:
   class_path: videoworld.ar.robot_data.OracleRobotData
   init_args:
@@ -42,3 +50,4 @@ data:
     num_workers: 0
     shuffle_buffer: 2000
     steps: 3
+    chunk: 8

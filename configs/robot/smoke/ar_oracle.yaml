@@ -32,6 +32,7 @@ model:
     layout: {domain: robot, frame_vocab: 1000, code_vocab: 1000, H: 2, grid: [4, 4], steps: 2, max_words: 10, words: [block, blue, button, by, close, closed, down, drawer, green, handle, in, it, led, left, light, lightbulb, move, "off", "on", open, pink, press, pull, push, pushing, red, right, switch, the, to, turn, up, yellow]}
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 2, min_lr_ratio: 0.1}
     gripper_weight: 0.1
+    chunk: 2              # the default's action chunking (chunk 8), within the smoke clips' H = 2
 data:
   class_path: videoworld.ar.robot_data.OracleRobotData
   init_args:
@@ -40,3 +41,4 @@ data:
     num_workers: 0
     shuffle_buffer: 8
     steps: 2
+    chunk: 2
