@@ -39,6 +39,7 @@ sys.path.insert(0, str(ROOT))
 from videoworld.data.shards import first_members  # noqa: E402
 from videoworld.go.render import get_renderer  # noqa: E402
 from videoworld.ldm.model import LatentDynamicsModel, change_weighted_mse  # noqa: E402
+from videoworld.ldm.module import param_groups  # noqa: E402
 
 MODEL_KEYS = set(LatentDynamicsModel.__init__.__code__.co_varnames[1:])
 
@@ -196,12 +197,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.oracle_codes:
         moves = torch.nn.Embedding(82, kw["channels"][-1])
         params += list(moves.parameters())
-    table = model.decoder.code_table
-    tids = {id(q) for q in table.parameters()} if table is not None else set()
-    groups = [{"params": [q for q in params if id(q) not in tids]}]
-    if tids:  # the config's code_table_lr_scale, as LDMModule.configure_optimizers
-        scale = float(init.get("code_table_lr_scale", 1.0))
-        groups.append({"params": list(table.parameters()), "lr": lr * scale, "weight_decay": 0.0})
+    # the config's code_table_lr_scale, as LDMModule.configure_optimizers
+    groups = param_groups(model, params, lr, float(init.get("code_table_lr_scale", 1.0)))
     opt = torch.optim.AdamW(groups, lr=lr, weight_decay=0.01, betas=(0.9, 0.99))
 
     def schedule(step: int) -> float:  # 100 warm-up steps, then cosine to 5%

@@ -41,6 +41,19 @@ def warmup_decay(step: int, warm: int, total: int, min_ratio: float) -> float:
     return min_ratio + (1 - min_ratio) * (1 - done)
 
 
+def param_groups(model: LatentDynamicsModel, params: list, lr: float, table_scale: float) -> list:
+    """AdamW groups: ``params`` at the base lr; the decoder's ``code_table`` (when it has one) at
+    ``lr * table_scale`` without weight decay."""
+    table = model.decoder.code_table
+    ids = {id(p) for p in table.parameters()} if table is not None else set()
+    groups = [{"params": [p for p in params if id(p) not in ids]}]
+    if table is not None:
+        groups.append(
+            {"params": list(table.parameters()), "lr": lr * table_scale, "weight_decay": 0.0}
+        )
+    return groups
+
+
 class LDMModule(L.LightningModule):
     """Trains the Latent Dynamics Model (supplement Alg. 1) by reconstructing clips of 1+H frames
     from the first frame's features and H FSQ codes (MSE, the paper's L2), with AdamW and a
@@ -220,17 +233,7 @@ class LDMModule(L.LightningModule):
 
     def configure_optimizers(self):
         hp = self.hparams
-        table = self.model.decoder.code_table
-        table_ids = {id(p) for p in table.parameters()} if table is not None else set()
-        groups = [{"params": [p for p in self.parameters() if id(p) not in table_ids]}]
-        if table is not None:
-            groups.append(
-                {
-                    "params": list(table.parameters()),
-                    "lr": hp.lr * hp.code_table_lr_scale,
-                    "weight_decay": 0.0,
-                }
-            )
+        groups = param_groups(self.model, list(self.parameters()), hp.lr, hp.code_table_lr_scale)
         opt = torch.optim.AdamW(
             groups,
             lr=hp.lr,
