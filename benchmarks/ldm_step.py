@@ -7,6 +7,7 @@ Run::
 
 ``--overrides`` is JSON over the model arguments of ``--config`` (default ``configs/ldm.yaml``).
 Prints the mean seconds per step and per optimiser step over ``--steps`` after two warm-up steps.
+``--bf16`` runs the loss under CPU bf16 autocast, as ``trainer.precision: bf16-mixed`` does.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--batch-size", type=int, default=16)
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--bf16", action="store_true", help="bf16 autocast (bf16-mixed)")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -43,7 +45,8 @@ def main(argv: list[str] | None = None) -> None:
     step_s, opt_s = [], []
     for i in range(args.steps + 2):
         t0 = time.perf_counter()
-        loss = module.loss(frames)[0]
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.bf16):
+            loss = module.loss(frames)[0]
         opt.zero_grad()
         loss.backward()
         t1 = time.perf_counter()
@@ -59,6 +62,7 @@ def main(argv: list[str] | None = None) -> None:
         "overrides": json.loads(args.overrides),
         "params": sum(q.numel() for q in module.parameters()),
         "threads": args.threads,
+        "bf16": args.bf16,
         "step_s": round(sum(step_s) / len(step_s), 4),
         "optimizer_step_s": round(sum(opt_s) / len(opt_s), 4),
     }

@@ -40,6 +40,7 @@ def training_episodes(split_dir: Path, n: int) -> list[dict]:
                     "meta": decode_member("meta.json", s["meta.json"]),
                     "frames": untile(decode_member("frames.png", s["frames.png"])),
                     "actions": decode_member("actions.npy", s["actions.npy"]),
+                    "robot_obs": decode_member("robot_obs.npy", s["robot_obs.npy"]),
                 }
             )
             if len(out) == n:
@@ -58,12 +59,30 @@ def success(module: RobotEvalModule, jobs: list[dict], batch: int) -> str:
     return f"{sum(r['success'] for r in recs)}/{len(recs)} ({per})"
 
 
+class Replay:
+    """Stands in for the env of a recorded episode where an agent reads the robot state
+    (``env.unwrapped.scene.robot.observation()``): the recorded ``robot_obs`` of step ``t``."""
+
+    def __init__(self, robot_obs: np.ndarray) -> None:
+        self.robot_obs, self.t = robot_obs, 0
+        self.unwrapped, self.scene, self.robot = self, self, self
+
+    def observation(self) -> np.ndarray:
+        return self.robot_obs[self.t]
+
+
 @torch.no_grad()
 def open_loop(agent, episode: dict, steps: int) -> tuple[float, np.ndarray, np.ndarray]:
-    """Feed the recorded frames one by one -> (continuous MSE, first prediction, first label)."""
+    """Feed the recorded frames (and robot states) one by one -> (continuous MSE, first
+    prediction, first label)."""
     frames, acts = episode["frames"], episode["actions"]
-    agent.reset(frames[:1], [episode["meta"]["instruction"]], [None], [0])
-    pred = np.stack([agent.act(frames[t][None], [0])[0] for t in range(min(steps, len(acts)))])
+    replay = Replay(episode["robot_obs"])
+    agent.reset(frames[:1], [episode["meta"]["instruction"]], [replay], [0])
+    pred = []
+    for t in range(min(steps, len(acts))):
+        replay.t = t
+        pred.append(agent.act(frames[t][None], [0])[0])
+    pred = np.stack(pred)
     err = float(((pred[:, :6] - acts[: len(pred), :6]) ** 2).mean())
     return err, pred[0, :6], acts[0, :6]
 

@@ -59,6 +59,15 @@
 # 100-168. Captures (4.75% of clips) are still never drawn.
 # fused_adamw: the table's 16.7M weights cost 421 ms per AdamW step unfused, 28 ms fused (1 thread,
 # shared cores: `python -m benchmarks.ldm_step`).
+# Session 8: change_weight (MSE weighted by 1 + w * |x_t - x_0|, pixels only; session 4 found it
+# hurt frame 1 without the table). With the table, same harness, `--change-weight w --misses`,
+# 1000 steps, 400 val clips; next board / ratio / frames 2-5 read right / faint new black stones:
+#   w 0 (x10 table, above)   69.5% / -     / -                     / -
+#   w 1                      72.0% / 0.544 / 30.5 / 25.0 / 14.5 / 13.5% / 82 of 382
+#   w 3                      79.2% / 0.644 / 45.8 / 39.2 / 29.5 / 25.8% / 38 of 382  <- this config
+#   w 6                      77.2% / 0.792 / 48.5 / 38.8 / 30.8 / 26.8% / 19 of 382
+# Larger w draws the changes more boldly (White's replies too) but redraws the static board less
+# well (the ratio rises), which costs whole-board reads. Captures are still not drawn.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -111,6 +120,7 @@ model:
     code_table_lr_scale: 10.0
     fused_adamw: true
     l1_weight: 0.0
+    change_weight: 3.0
     lr: 3.0e-3
     weight_decay: 0.01
     betas: [0.9, 0.99]

@@ -70,6 +70,20 @@ def test_robot_predict_action_shapes():
     assert n_params(idm.model.trunk) == 11_176_512
 
 
+def test_robot_proprio_reads_the_state():
+    """With ``proprio`` the robot state is an input (it moves the action) and is required."""
+    idm = IDMModule(domain="robot", stack_current=False, hidden=32, proprio=True).eval()
+    frames, ids = torch.rand(4, 3, 32, 32), torch.randint(0, 64000, (4, 9))
+    state = torch.rand(4, 15)
+    act = idm(frames, ids, robot_obs=state)
+    assert act.shape == (4, 7)
+    assert not torch.allclose(idm(frames, ids, robot_obs=state + 0.5), act)
+    with pytest.raises(ValueError, match="pass robot_obs"):
+        idm.predict_action(frames, ids)
+    with pytest.raises(ValueError, match="robot IDM"):
+        IDMModule(domain="go", proprio=True)
+
+
 def test_code_table_matches_vector_quantize_pytorch_fsq():
     from vector_quantize_pytorch import FSQ
 

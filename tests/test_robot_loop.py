@@ -139,6 +139,11 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
         torch.testing.assert_close(w["actions"][k], torch.tensor(metas[k]["actions"][:2]))
     with pytest.raises(ValueError, match="use chunk <= H"):
         next(iter(OracleRobotData(data_dir=data, steps=2, chunk=3).dataset("train", False)))
+    # proprioception: the robot state recorded with each step's first frame
+    (w,) = islice(OracleRobotData(data_dir=data, steps=2, proprio=True).dataset("train", False), 1)
+    assert w["robot_obs"].shape == (2, 15)
+    for k in range(2):
+        torch.testing.assert_close(w["robot_obs"][k], torch.tensor(metas[k]["robot_obs"][0]))
     main(["test", "--config", str(SMOKE / "eval.yaml")])
     results = json.loads((runs / "eval" / "eval.json").read_text())
     assert set(results["summary"]) == {"expert", "oracle", "video-only", "videoworld", "random"}
@@ -175,7 +180,7 @@ def test_oracle_chunk_shapes_and_a_mismatched_batch():
     from videoworld.ar.oracle import OracleModule
 
     init = yaml.safe_load((SMOKE / "ar_oracle.yaml").read_text())["model"]["init_args"]
-    oracle = OracleModule(**{**init, "chunk": 2})
+    oracle = OracleModule(**{**init, "chunk": 2, "proprio": False})
     tokens = torch.randint(0, 1000, (3, 2, 4, 4))
     assert oracle(tokens, ["open the drawer"] * 3).shape == (3, 2, 2, 7)
     assert oracle.predict_chunk(tokens, ["open the drawer"] * 3).shape == (3, 2, 7)
@@ -202,3 +207,34 @@ def test_eval_seeds_avoid_recorded_episodes(robot_root):
         g: sum(j["group"] == g for j in jobs) for g in ("push", "open_close", "turn_on_off")
     }
     assert per_group == {"push": 6, "open_close": 4, "turn_on_off": 4}  # ceil(4 / tasks) per task
+
+
+def test_oracle_proprio_is_causal_and_required():
+    """With ``proprio`` the robot state of step k changes the outputs of steps >= k only, the
+    Euler angles' +-pi jump does not change the features, and a batch without it is refused."""
+    import math
+
+    import torch
+    import yaml
+
+    from videoworld.ar.oracle import OracleModule
+    from videoworld.envs.proprio import proprio_features
+
+    init = yaml.safe_load((SMOKE / "ar_oracle.yaml").read_text())["model"]["init_args"]
+    oracle = OracleModule(**{**init, "chunk": 2, "proprio": True}).eval()
+    tokens, words = torch.randint(0, 1000, (3, 2, 4, 4)), ["open the drawer"] * 3
+    state = torch.rand(3, 2, 15)
+    out = oracle(tokens, words, state)
+    later = state.clone()
+    later[:, 1] += 1.0
+    moved = oracle(tokens, words, later)
+    assert torch.equal(moved[:, 0], out[:, 0]) and not torch.allclose(moved[:, 1], out[:, 1])
+    flipped = state.clone()
+    flipped[..., 3] = math.pi
+    other = flipped.clone()
+    other[..., 3] = -math.pi
+    torch.testing.assert_close(proprio_features(flipped), proprio_features(other))
+    with pytest.raises(ValueError, match="pass robot_obs"):
+        oracle(tokens, words)
+    with pytest.raises(ValueError, match="expected CALVIN's 15"):
+        proprio_features(torch.zeros(3, 2, 14))

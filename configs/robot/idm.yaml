@@ -29,6 +29,8 @@ model:
     gripper_loss: bce        # gripper as open/close classification; mse = the paper's all-MSE
     stack_current: true      # x_t stacked before x_{t+1}: 6 input channels
     coord_channels: false    # CoordConv maps (not in the paper; no gain measured at 200 steps)
+    proprio: true            # + the robot state at x_t (CALVIN robot_obs; not in the paper's IDM):
+                             # VideoWorld 26.4% against 2.8% pixels only (session 8, docs/BENCHMARKS.md)
     input_size: 64           # static camera frames (64 px on the CPU default)
     width: 512
     hidden: 512

@@ -226,10 +226,15 @@ class Transformer(nn.Module):
         return self.embed.weight if self.head is None else self.head.weight
 
     def forward(
-        self, ids: torch.Tensor, cache: KVCache | None = None, words: torch.Tensor | None = None
+        self,
+        ids: torch.Tensor,
+        cache: KVCache | None = None,
+        words: torch.Tensor | None = None,
+        extra: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """``ids`` [B, T] (the next T positions after ``cache.pos`` when a cache is given);
-        ``words`` [B, n_words] instruction word ids (robot) -> hidden states [B, T, d_model]."""
+        ``words`` [B, n_words] instruction word ids (robot); ``extra`` [B, T, d_model] added to
+        the input embeddings (the oracle's proprioception) -> hidden states [B, T, d_model]."""
         pos = cache.pos if cache is not None else 0
         t = ids.shape[1]
         if pos + t > self.cfg.max_seq_len:
@@ -240,6 +245,8 @@ class Transformer(nn.Module):
         if self.instr is not None and words is not None:
             where = (ids == self.instr_token).unsqueeze(-1)
             x = torch.where(where, self.instr(words).unsqueeze(1).to(x.dtype), x)
+        if extra is not None:
+            x = x + extra.to(x.dtype)
         rot = self.rot[pos : pos + t].float()
         for i, block in enumerate(self.blocks):
             x = block(x, rot, cache, i, self.cfg.max_seq_len)

@@ -8,7 +8,10 @@ training signal is the expert's action: a linear head on the hidden state at eac
 cross-entropy on the gripper, as the robot IDM). With ``chunk`` > 1 it regresses the next
 ``chunk`` actions from each step (action chunking, Zhao et al., 2023, "ACT"), and the closed loop
 executes the temporal ensemble of the chunks that cover the current step
-(:class:`~videoworld.evaluate.robot_agent.OracleAgent`). It reads action labels on every training
+(:class:`~videoworld.evaluate.robot_agent.OracleAgent`). With ``proprio`` each step's
+``<im_end>`` input also gets a linear embedding of the robot's own state (CALVIN's
+``robot_obs``: TCP position, Euler angles as sine/cosine, gripper width and last gripper command),
+as CALVIN's policies read it. It reads action labels on every training
 episode (``OracleRobotData``): the upper reference that VideoWorld, trained without labels except
 for its small IDM subset, is compared against. Same config sizes and step budget as the AR.
 """
@@ -28,6 +31,7 @@ from torch import nn
 from videoworld.ar.config import LayoutConfig, OptimConfig, as_dataclass, check_history
 from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.vocab import IM_END, INSTR, RobotLayout, Vocab, WordVocab
+from videoworld.envs.proprio import PROPRIO_DIM, ROBOT_OBS_DIM, proprio_features
 
 ACTION_DIM, GRIPPER = 7, 6
 
@@ -70,6 +74,7 @@ class OracleModule(L.LightningModule):
         gripper_weight: float = 0.1,
         chunk: int = 1,
         ensemble_decay: float = 0.01,
+        proprio: bool = False,
     ) -> None:
         super().__init__()
         model, layout = as_dataclass(TransformerConfig, model), as_dataclass(LayoutConfig, layout)
@@ -99,6 +104,7 @@ class OracleModule(L.LightningModule):
             raise ValueError(f"chunk must be >= 1 (actions per step), got {chunk}")
         self.chunk = chunk
         self.action_head = nn.Linear(model.d_model, chunk * ACTION_DIM)
+        self.proprio = nn.Linear(PROPRIO_DIM, model.d_model) if proprio else None
         # the <im_end> position of every step: its hidden state has seen the step's whole frame
         self.register_buffer(
             "act_pos",
@@ -106,33 +112,53 @@ class OracleModule(L.LightningModule):
             persistent=False,
         )
 
-    def forward(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
-        """``tokens`` [B, k, h, w] (k <= K) -> raw action outputs [B, k, chunk, 7] (gripper as a
-        logit): from each step, its action and the ``chunk - 1`` after it."""
+    def forward(
+        self, tokens: torch.Tensor, instruction: list[str], robot_obs: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """``tokens`` [B, k, h, w] (k <= K), ``robot_obs`` [B, k, 15] (with ``proprio``) -> raw
+        action outputs [B, k, chunk, 7] (gripper as a logit): from each step, its action and the
+        ``chunk - 1`` after it."""
         check_history(tokens.shape[1], self.cfg.steps, exact=self.training)
         tokens = rearrange(tokens.to(self.device).long(), "b k ... -> b k (...)")
         ids = self.layout.build(tokens)
         words = self.words.encode(instruction, self.cfg.max_words).to(self.device)
-        hidden = self.net(ids, words=words)
         pos = self.act_pos[: tokens.shape[1]]
+        extra = None
+        if self.proprio is not None:
+            if robot_obs is None or tuple(robot_obs.shape[:2]) != tuple(tokens.shape[:2]):
+                got = None if robot_obs is None else tuple(robot_obs.shape)
+                raise ValueError(
+                    f"this oracle reads proprioception (proprio: true): pass robot_obs "
+                    f"[B, k, {ROBOT_OBS_DIM}] for tokens {tuple(tokens.shape[:2])}, got {got} "
+                    f"(data: OracleRobotData(proprio=True))"
+                )
+            state = self.proprio(proprio_features(robot_obs.to(self.device)))  # [B, k, d]
+            extra = state.new_zeros((*ids.shape, state.shape[-1]))
+            extra[:, pos] = state
+        hidden = self.net(ids, words=words, extra=extra)
         out = self.action_head(hidden[:, pos].float())
         return rearrange(out, "b k (c a) -> b k c a", c=self.chunk)
 
     @torch.no_grad()
-    def predict_chunk(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
-        """History ``tokens`` [B, k, h, w] -> the raw chunk of its last step [B, chunk, 7]
-        (xyz/Euler clamped to [-1, 1], the gripper still a logit)."""
+    def predict_chunk(
+        self, tokens: torch.Tensor, instruction: list[str], robot_obs: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """History ``tokens`` [B, k, h, w] (and ``robot_obs`` [B, k, 15] with ``proprio``) ->
+        the raw chunk of its last step [B, chunk, 7] (xyz/Euler clamped to [-1, 1], the gripper
+        still a logit)."""
         was = self.training
         self.eval()
-        out = self(tokens, instruction)[:, -1].clone()
+        out = self(tokens, instruction, robot_obs)[:, -1].clone()
         self.train(was)
         out[..., :GRIPPER] = out[..., :GRIPPER].clamp(-1, 1)
         return out
 
     @torch.no_grad()
-    def predict_action(self, tokens: torch.Tensor, instruction: list[str]) -> torch.Tensor:
+    def predict_action(
+        self, tokens: torch.Tensor, instruction: list[str], robot_obs: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """History ``tokens`` [B, k, h, w] -> the action of its last step [B, 7] (gripper +-1)."""
-        return to_action(self.predict_chunk(tokens, instruction)[:, 0])
+        return to_action(self.predict_chunk(tokens, instruction, robot_obs)[:, 0])
 
     def loss(self, batch: dict) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         if int(batch["tokens"].max()) >= self.cfg.frame_vocab:
@@ -140,7 +166,8 @@ class OracleModule(L.LightningModule):
                 f"frame token id {int(batch['tokens'].max())} >= layout.frame_vocab "
                 f"{self.cfg.frame_vocab}: set layout.frame_vocab to the tokenizer's codebook_size"
             )
-        out, target = self(batch["tokens"], batch["instruction"]), batch["actions"].float()
+        out = self(batch["tokens"], batch["instruction"], batch.get("robot_obs"))
+        target = batch["actions"].float()
         if target.ndim == 3:  # [B, K, 7]: one action per step
             target = target[:, :, None]
         if target.shape[2] != self.chunk:

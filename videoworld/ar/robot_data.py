@@ -17,7 +17,8 @@ action-supervised baseline of :mod:`videoworld.ar.oracle`) adds ``meta.json`` of
 is not label-free.
 
 Batches: ``tokens`` int64 [B, K, h, w], ``codes`` int64 [B, K, H] (``ldm: codes``),
-``instruction`` list[str]; the oracle adds ``actions`` float32 [B, K, 7].
+``instruction`` list[str]; the oracle adds ``actions`` float32 [B, K, 7] (``[B, K, chunk, 7]``)
+and, with ``proprio``, ``robot_obs`` float32 [B, K, 15].
 """
 
 from __future__ import annotations
@@ -227,6 +228,12 @@ class ARRobotData(ShardDataModule):
                     f"{min(len(a) for a in acts)} (their H): use chunk <= H"
                 )
             out["actions"] = torch.from_numpy(np.stack(acts) if c > 1 else np.stack(acts)[:, 0])
+            if self.proprio:
+                out["robot_obs"] = torch.from_numpy(
+                    np.stack(
+                        [np.asarray(p["meta.json"]["robot_obs"][0], np.float32) for p in parts]
+                    )
+                )
         key = window["__key__"]
         ep = episode_of(key)
         if ep not in instructions:
@@ -246,10 +253,11 @@ class OracleRobotData(ARRobotData):
     label_free: ClassVar[bool] = False
     with_actions: ClassVar[bool] = True
 
-    def __init__(self, chunk: int = 1, **kwargs: Any) -> None:
+    def __init__(self, chunk: int = 1, proprio: bool = False, **kwargs: Any) -> None:
         """``chunk``: actions per step, ``[K, chunk, 7]`` (``chunk`` > 1, for the oracle's action
-        chunking; the clips' next H actions bound it), else ``[K, 7]``."""
+        chunking; the clips' next H actions bound it), else ``[K, 7]``. ``proprio``: also
+        ``robot_obs`` float32 [K, 15], the robot state at each step's frame."""
         super().__init__(ldm="none", **kwargs)  # tokens and actions; the oracle reads no codes
         if chunk < 1:
             raise ValueError(f"chunk must be >= 1, got {chunk}")
-        self.chunk = chunk
+        self.chunk, self.proprio = chunk, proprio

@@ -8,7 +8,8 @@ static-camera frames uint8 [B, S, S, 3] of the environments still running, ``act
 indices). VideoWorld: the new observation x_t joins a history of at most K-1 steps (frame tokens
 of the frozen tokenizer, codes the AR generated at earlier steps); the AR generates this step's
 H codes and the next frame x̂_{t+1} (decoded by the tokenizer); the IDM maps (x̂_{t+1}, codes,
-x_t) to the action, which the env executes (supplement A). The video-only transformer has no
+x_t) to the action, which the env executes (supplement A). An IDM or oracle trained with
+``proprio`` also gets the robot's state (``robot_obs``) at x_t, read from the env. The video-only transformer has no
 codes: its IDM gets the LDM's codes of its own predicted transition (x_t, x̂_{t+1} held for the
 H frames), the frozen LDM used as a fixed perception of change. The oracle reads the action off
 its head directly; the expert plans from the simulator state.
@@ -76,6 +77,8 @@ class HistoryAgent:
         self.instructions = list(instructions)
         self.tokens: torch.Tensor | None = None  # [B, k, h, w] of all envs
         self.codes: torch.Tensor | None = None  # [B, k-1, H] generated codes of earlier steps
+        self.envs = list(envs)
+        self.states: torch.Tensor | None = None  # robot_obs history [B, k, 15] (proprio)
 
     def observe(self, obs: np.ndarray, active: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor]:
         """Encode the active envs' frames, append them to the history (finished envs repeat their
@@ -95,6 +98,24 @@ class HistoryAgent:
 
     def instr(self, active: Sequence[int]) -> list[str]:
         return [self.instructions[i] for i in active]
+
+    def observe_state(self, active: Sequence[int]) -> torch.Tensor:
+        """The robots' ``robot_obs`` now (the state of the frame just observed: nothing moves
+        between the env's step and this call) joins a history aligned with the tokens' -> [b, k,
+        15] of the active envs. Only for models that read proprioception (``proprio``)."""
+        now = torch.from_numpy(
+            np.stack([self.envs[i].unwrapped.scene.robot.observation() for i in active])
+        )
+        full = (
+            now.new_zeros((len(self.instructions), now.shape[1]))
+            if self.states is None
+            else self.states[:, -1].clone()
+        )
+        full[list(active)] = now
+        self.states = (
+            full[:, None] if self.states is None else torch.cat([self.states, full[:, None]], 1)
+        )[:, -self.steps :]
+        return self.states[list(active)]
 
 
 class VideoWorldAgent(HistoryAgent):
@@ -178,8 +199,12 @@ class VideoWorldAgent(HistoryAgent):
             )
             codes = self.ldm.codes(clip).cpu()
         self._push_codes(codes, active)
+        state = self.observe_state(active)[:, -1] if self.idm.hparams.get("proprio") else None
         action = self.idm.predict_action(
-            nxt.to(self.idm.device), codes.to(self.idm.device), frames.to(self.idm.device)
+            nxt.to(self.idm.device),
+            codes.to(self.idm.device),
+            frames.to(self.idm.device),
+            state,
         )
         return action.cpu().numpy()
 
@@ -202,7 +227,9 @@ class OracleAgent(HistoryAgent):
     of frame tokens + instruction -> action, no generated frames, no IDM. An oracle trained with
     ``chunk`` > 1 predicts the next ``chunk`` actions every step; the action executed is the
     weighted mean of the predictions made for this step by the last ``chunk`` calls (ACT's
-    temporal ensemble, the oldest weighted most for ``ensemble_decay`` > 0)."""
+    temporal ensemble, the oldest weighted most for ``ensemble_decay`` > 0). An oracle trained
+    with ``proprio`` also reads each env's ``robot_obs`` (the robot's own state, as CALVIN's
+    policies do, and as an IDM with ``proprio`` does for VideoWorld and video-only)."""
 
     def __init__(self, oracle, tokenizer, name: str = "oracle") -> None:
         super().__init__(tokenizer, oracle.cfg.steps)
@@ -219,7 +246,8 @@ class OracleAgent(HistoryAgent):
         from videoworld.ar.oracle import to_action
 
         hist, _ = self.observe(obs, active)
-        chunks = self.oracle.predict_chunk(hist, self.instr(active)).cpu()  # [b, chunk, 7]
+        state = self.observe_state(active) if self.oracle.proprio is not None else None
+        chunks = self.oracle.predict_chunk(hist, self.instr(active), state).cpu()  # [b, chunk, 7]
         out = []
         for row, i in enumerate(active):
             self.past[i] = (self.past[i] + [chunks[row]])[-self.chunk :]

@@ -222,4 +222,6 @@ class IDMData(ShardDataModule):
             out["move"] = torch.tensor(move_label(meta, self.hparams.board_size))
         else:
             out["action"] = torch.from_numpy(action_label(meta))
+            if "robot_obs" in meta:  # the robot state at x_t (read by an IDM with proprio)
+                out["robot_obs"] = torch.tensor(meta["robot_obs"][0], dtype=torch.float32)
         return out

@@ -114,6 +114,7 @@ class InverseDynamicsModel(nn.Module):
         width: int = 512,
         hidden: int = 512,
         coord_channels: bool = False,
+        state_dim: int = 0,
     ) -> None:
         super().__init__()
         self.coord_channels = coord_channels
@@ -124,15 +125,23 @@ class InverseDynamicsModel(nn.Module):
             else nn.Linear(self.trunk.out_channels, width)
         )
         self.code_mlp = mlp(code_dim, hidden, width)
+        self.state_mlp = mlp(state_dim, hidden, width) if state_dim else None
         self.head = mlp(width, hidden, out_dim)
 
-    def forward(self, frames: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
-        """frames: float [B, C, S, S]; codes: FSQ code vectors [B, H, D] -> [B, out_dim]."""
+    def forward(
+        self, frames: torch.Tensor, codes: torch.Tensor, state: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """frames: float [B, C, S, S]; codes: FSQ code vectors [B, H, D]; ``state`` [B,
+        state_dim] (with ``state_dim``: one more row, the robot's own state) -> [B, out_dim]."""
         if self.coord_channels:
             frames = torch.cat([frames, coordinate_maps(frames)], dim=1)
         frame_row = rearrange(self.frame_proj(self.trunk(frames)), "b c -> b 1 c")
-        rows = torch.cat([frame_row, self.code_mlp(codes)], dim=1)  # [B, H + 1, width]
-        return reduce(self.head(rows), "b n o -> b o", "mean")
+        rows = [frame_row, self.code_mlp(codes)]  # [B, 1 + H (+ 1), width]
+        if self.state_mlp is not None:
+            if state is None:
+                raise ValueError("this IDM reads the robot state (state_dim > 0): pass state")
+            rows.append(rearrange(self.state_mlp(state), "b c -> b 1 c"))
+        return reduce(self.head(torch.cat(rows, dim=1)), "b n o -> b o", "mean")
 
 
 def coordinate_maps(x: torch.Tensor) -> torch.Tensor:

@@ -16,6 +16,11 @@ With ``ar_ckpt`` (Go) the frozen AR model's generated next frame and codes repla
 ``generated_fraction`` of every training batch, so that closed-loop inputs are in distribution
 (issue 7's fine-tuning option), and validation also reports ``move_accuracy_generated``: the
 move accuracy given the AR's generated frame and codes (:mod:`videoworld.idm.generated`).
+
+With ``proprio`` (robot) the IDM also reads the robot's own state at x_t (CALVIN's ``robot_obs``
+through :func:`videoworld.envs.proprio.proprio_features`, one more row beside the frame and code
+rows), as CALVIN's policies do: the arm's pose in a 64-px frame is coarse. The data recipe
+records it with every frame; the AR and LDM never read it.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import torch.nn.functional as F
 from einops import rearrange
 from torchmetrics import Metric
 
+from videoworld.envs.proprio import PROPRIO_DIM, proprio_features
 from videoworld.idm.generated import GeneratedInputs
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
 
@@ -92,8 +98,11 @@ class IDMModule(L.LightningModule):
         coord_channels: bool = False,
         ar_ckpt: Path | None = None,
         generated_fraction: float = 0.5,
+        proprio: bool = False,
     ) -> None:
         super().__init__()
+        if proprio and domain != "robot":
+            raise ValueError("proprio (the robot state as an input) is for the robot IDM")
         if not 0.0 <= generated_fraction <= 1.0:
             raise ValueError(f"generated_fraction={generated_fraction} must be in [0, 1]")
         if ar_ckpt is not None and domain != "go":
@@ -113,6 +122,7 @@ class IDMModule(L.LightningModule):
             width=width,
             hidden=hidden,
             coord_channels=coord_channels,
+            state_dim=PROPRIO_DIM if proprio else 0,
         )
         if domain == "go":
             self.acc, self.reader_acc, self.gen_acc = _Sums(1), _Sums(1), _Sums(1)
@@ -170,8 +180,18 @@ class IDMModule(L.LightningModule):
         next_frame: torch.Tensor,
         codes: torch.Tensor,
         current_frame: torch.Tensor | None = None,
+        robot_obs: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """Raw outputs [B, out_dim] (Go logits; robot: 6 values and the gripper logit)."""
+        """Raw outputs [B, out_dim] (Go logits; robot: 6 values and the gripper logit);
+        ``robot_obs`` [B, 15]: the robot state at x_t (``proprio: true`` only)."""
+        state = None
+        if self.hparams.get("proprio", False):
+            if robot_obs is None:
+                raise ValueError(
+                    "this IDM reads the robot state (proprio: true): pass robot_obs [B, 15] "
+                    "(TabletopEnv's observation['robot_obs'] at the current frame)"
+                )
+            state = proprio_features(robot_obs.to(self.device))
         x = self._pixels(next_frame)
         if self.hparams.stack_current:
             if current_frame is None:
@@ -180,7 +200,7 @@ class IDMModule(L.LightningModule):
                     "current_frame [B, 3, S, S]"
                 )
             x = torch.cat([self._pixels(current_frame), x], dim=1)
-        return self.model(x, self.codes_of(codes))
+        return self.model(x, self.codes_of(codes), state)
 
     # -- public API ----------------------------------------------------------------------------
     @torch.no_grad()
@@ -202,11 +222,13 @@ class IDMModule(L.LightningModule):
         next_frame: torch.Tensor,
         codes: torch.Tensor,
         current_frame: torch.Tensor | None = None,
+        robot_obs: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """Robot: -> the 7-D relative action [B, 7] (gripper +1 open / -1 close)."""
+        """Robot: -> the 7-D relative action [B, 7] (gripper +1 open / -1 close); ``robot_obs``
+        [B, 15] with ``proprio``."""
         if self.hparams.domain != "robot":
             raise ValueError("predict_action is for the robot IDM; this one is domain='go'")
-        out = self(next_frame, codes, current_frame).clone()
+        out = self(next_frame, codes, current_frame, robot_obs).clone()
         out[:, GRIPPER] = torch.where(out[:, GRIPPER] > 0, 1.0, -1.0)
         return out
 
@@ -217,13 +239,14 @@ class IDMModule(L.LightningModule):
         codes: torch.Tensor,
         target: torch.Tensor,
         current_frame: torch.Tensor | None = None,
+        robot_obs: torch.Tensor | None = None,
     ) -> dict[str, float]:
         """Metrics of one batch of inputs from anywhere (e.g. AR-generated frame and codes):
         Go ``move_accuracy``; robot ``mse_<dim>`` and ``gripper_accuracy``."""
         if self.hparams.domain == "go":
             pred = self.predict_move(next_frame, codes, current_frame).argmax(-1)
             return {"move_accuracy": (pred == target.to(pred.device)).float().mean().item()}
-        pred = self.predict_action(next_frame, codes, current_frame)
+        pred = self.predict_action(next_frame, codes, current_frame, robot_obs)
         err = (pred[:, :GRIPPER] - target[:, :GRIPPER].to(pred)) ** 2
         out = {f"mse_{n}": v.item() for n, v in zip(CONTINUOUS_NAMES, err.mean(0))}
         grip = (pred[:, GRIPPER] > 0) == (target[:, GRIPPER].to(pred) > 0)
@@ -249,7 +272,7 @@ class IDMModule(L.LightningModule):
             g_next, g_codes = self._generated(batch["__key__"][:generated], frames[:generated, 0])
             nxt = torch.cat([g_next, nxt[generated:]])
             codes = torch.cat([g_codes.to(codes.dtype), codes[generated:]])
-        return self(nxt, codes, frames[:, 0])
+        return self(nxt, codes, frames[:, 0], batch.get("robot_obs"))
 
     def training_step(self, batch: dict[str, Any], batch_idx: int) -> torch.Tensor:
         k = round(self.hparams.generated_fraction * batch["frames"].shape[0])  # shuffled rows

@@ -33,6 +33,7 @@ model:
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 2, min_lr_ratio: 0.1}
     gripper_weight: 0.1
     chunk: 2              # the default's action chunking (chunk 8), within the smoke clips' H = 2
+    proprio: true
 data:
   class_path: videoworld.ar.robot_data.OracleRobotData
   init_args:
@@ -42,3 +43,4 @@ data:
     shuffle_buffer: 8
     steps: 2
     chunk: 2
+    proprio: true

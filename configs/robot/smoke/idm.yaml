@@ -30,6 +30,7 @@ model:
     fsq_levels: [8, 5, 5, 5]  # fallback only: the LDM checkpoint's levels win
     stack_current: true
     coord_channels: false
+    proprio: true            # as the default: the closed loop feeds the robot state
     input_size: 32
     width: 512
     hidden: 64
