@@ -10,10 +10,12 @@
 # '[oracle]' ...`): chunk 1 29.2% (seed 0, session 6's main job) and 18.1% (seed 1); chunk 4
 # 26.4% (seed 0); chunk 8 36.1% (seed 0) and 38.9% (seed 1). Pooled, chunk 8 54 of 144 against
 # chunk 1 34 of 144.
-# proprio (session 8): the robot state at each step too (CALVIN robot_obs: TCP pose, gripper), as
-# the IDM of VideoWorld and video-only now reads it, so that every learned agent sees the same
-# observations. Oracle-only evals, chunk 8: 29.2% (seed 0) and 33.3% (seed 1), against 36.1% and
-# 38.9% without: 45 against 54 of 144, within the seed-to-seed spread.
+# proprio (session 8, off): the robot state at each of the K steps too (CALVIN robot_obs), as
+# the IDM of VideoWorld and video-only now reads it at x_t. Oracle-only evals, chunk 8: 29.2%
+# (seed 0) and 33.3% (seed 1), against 36.1% and 38.9% without; Push fell to 2 of 48 (10 of 48
+# without). A state history lets a cloned policy read its last action off the state and copy it
+# (the "copycat" failure of behaviour cloning with histories) instead of finding the block in
+# the frame; untested. Off, so the oracle stays the strongest reference.
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -45,7 +47,7 @@ model:
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
     gripper_weight: 0.1
     chunk: 8
-    proprio: true         # the robot state too, as the IDM of VideoWorld and video-only reads it
+    proprio: false        # the robot state too (see above: measured worse)
     ensemble_decay: 0.01
 data:
   class_path: videoworld.ar.robot_data.OracleRobotData
@@ -56,4 +58,4 @@ data:
     shuffle_buffer: 2000
     steps: 3
     chunk: 8
-    proprio: true         # robot_obs of each step for the model
+    proprio: false
