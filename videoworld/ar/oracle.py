@@ -11,7 +11,8 @@ executes the temporal ensemble of the chunks that cover the current step
 (:class:`~videoworld.evaluate.robot_agent.OracleAgent`). With ``proprio`` each step's
 ``<im_end>`` input also gets a linear embedding of the robot's own state (CALVIN's
 ``robot_obs``: TCP position, Euler angles as sine/cosine, gripper width and last gripper command),
-as CALVIN's policies read it. It reads action labels on every training
+as CALVIN's policies read it (off by default: with a state history it did worse at Push,
+``docs/BENCHMARKS.md``). It reads action labels on every training
 episode (``OracleRobotData``): the upper reference that VideoWorld, trained without labels except
 for its small IDM subset, is compared against. Same config sizes and step budget as the AR.
 """
