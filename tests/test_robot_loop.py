@@ -238,3 +238,17 @@ def test_oracle_proprio_is_causal_and_required():
         oracle(tokens, words)
     with pytest.raises(ValueError, match="expected CALVIN's 15"):
         proprio_features(torch.zeros(3, 2, 14))
+
+
+def test_append_step_repeats_finished_envs_and_keeps_the_last_steps():
+    """The agents' per-env histories (tokens, codes, robot states) share one step function."""
+    import torch
+
+    from videoworld.evaluate.robot_agent import append_step
+
+    h = append_step(None, torch.tensor([[1.0], [2.0]]), [0, 2], envs=3, keep=2)
+    assert h.tolist() == [[[1.0]], [[0.0]], [[2.0]]]  # env 1 not started: zeros
+    h = append_step(h, torch.tensor([[5.0]]), [2], envs=3, keep=2)
+    assert h.tolist() == [[[1.0], [1.0]], [[0.0], [0.0]], [[2.0], [5.0]]]  # finished: repeated
+    h = append_step(h, torch.tensor([[7.0]]), [2], envs=3, keep=2)
+    assert h[2].tolist() == [[5.0], [7.0]] and h.shape == (3, 2, 1)  # only the last 2 kept

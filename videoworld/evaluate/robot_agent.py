@@ -9,8 +9,8 @@ indices). VideoWorld: the new observation x_t joins a history of at most K-1 ste
 of the frozen tokenizer, codes the AR generated at earlier steps); the AR generates this step's
 H codes and the next frame x̂_{t+1} (decoded by the tokenizer); the IDM maps (x̂_{t+1}, codes,
 x_t) to the action, which the env executes (supplement A). An IDM or oracle trained with
-``proprio`` also gets the robot's state (``robot_obs``) at x_t, read from the env. The video-only transformer has no
-codes: its IDM gets the LDM's codes of its own predicted transition (x_t, x̂_{t+1} held for the
+``proprio`` also gets the robot's state (``robot_obs``) at x_t, read from the env. The video-only
+transformer has no codes: its IDM gets the LDM's codes of its own predicted transition (x_t, x̂_{t+1} held for the
 H frames), the frozen LDM used as a fixed perception of change. The oracle reads the action off
 its head directly; the expert plans from the simulator state.
 """
@@ -27,6 +27,18 @@ from einops import rearrange, repeat
 def to_chw(frames: np.ndarray) -> torch.Tensor:
     """uint8 [B, S, S, 3] -> uint8 [B, 3, S, S]."""
     return rearrange(torch.from_numpy(np.ascontiguousarray(frames)), "b y x c -> b c y x")
+
+
+def append_step(
+    history: torch.Tensor | None, now: torch.Tensor, active: Sequence[int], envs: int, keep: int
+) -> torch.Tensor:
+    """One step of a per-env history ``[envs, k, ...]``: the active envs' rows get ``now``
+    ``[len(active), ...]``, the finished ones repeat their last entry (zeros at the first step);
+    at most the last ``keep`` steps are kept."""
+    full = now.new_zeros((envs, *now.shape[1:])) if history is None else history[:, -1].clone()
+    full[list(active)] = now
+    out = full[:, None] if history is None else torch.cat([history, full[:, None]], 1)
+    return out[:, -keep:]
 
 
 class ExpertAgent:
@@ -85,15 +97,7 @@ class HistoryAgent:
         last frame) -> (history tokens of the active envs [b, k, h, w], frames [b, 3, S, S])."""
         frames = to_chw(obs)
         ids = self.tokenizer.encode(frames).cpu()
-        if self.tokens is None:
-            full = ids.new_zeros((len(self.instructions), *ids.shape[1:]))
-        else:
-            full = self.tokens[:, -1].clone()
-        full[list(active)] = ids
-        self.tokens = (
-            full[:, None] if self.tokens is None else torch.cat([self.tokens, full[:, None]], 1)
-        )
-        self.tokens = self.tokens[:, -self.steps :]
+        self.tokens = append_step(self.tokens, ids, active, len(self.instructions), self.steps)
         return self.tokens[list(active)], frames
 
     def instr(self, active: Sequence[int]) -> list[str]:
@@ -106,15 +110,7 @@ class HistoryAgent:
         now = torch.from_numpy(
             np.stack([self.envs[i].unwrapped.scene.robot.observation() for i in active])
         )
-        full = (
-            now.new_zeros((len(self.instructions), now.shape[1]))
-            if self.states is None
-            else self.states[:, -1].clone()
-        )
-        full[list(active)] = now
-        self.states = (
-            full[:, None] if self.states is None else torch.cat([self.states, full[:, None]], 1)
-        )[:, -self.steps :]
+        self.states = append_step(self.states, now, active, len(self.instructions), self.steps)
         return self.states[list(active)]
 
 
@@ -198,7 +194,7 @@ class VideoWorldAgent(HistoryAgent):
                 [frames[:, None], repeat(pred_u8, "b c y x -> b t c y x", t=self.H)], 1
             )
             codes = self.ldm.codes(clip).cpu()
-        self._push_codes(codes, active)
+        self.codes = append_step(self.codes, codes, active, len(self.instructions), self.steps)
         state = self.observe_state(active)[:, -1] if self.idm.hparams.get("proprio") else None
         action = self.idm.predict_action(
             nxt.to(self.idm.device),
@@ -207,19 +203,6 @@ class VideoWorldAgent(HistoryAgent):
             state,
         )
         return action.cpu().numpy()
-
-    def _push_codes(self, codes: torch.Tensor, active: Sequence[int]) -> None:
-        b = len(self.instructions)
-        full = (
-            codes.new_zeros((b, codes.shape[1]))
-            if self.codes is None
-            else self.codes[:, -1].clone()
-        )
-        full[list(active)] = codes
-        self.codes = (
-            full[:, None] if self.codes is None else torch.cat([self.codes, full[:, None]], 1)
-        )
-        self.codes = self.codes[:, -self.steps :]
 
 
 class OracleAgent(HistoryAgent):
