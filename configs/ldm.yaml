@@ -68,6 +68,17 @@
 #   w 6                      77.2% / 0.792 / 48.5 / 38.8 / 30.8 / 26.8% / 19 of 382
 # Larger w draws the changes more boldly (White's replies too) but redraws the static board less
 # well (the ratio rises), which costs whole-board reads. Captures are still not drawn.
+# Session 9: mid_dilations [1] (one causal residual block, kt 3, at the latent grid before the last
+# layer: frame t's change now sees the first frame's features and code t-1, so the decoder draws a
+# stone where the board has room for it). Same harness, cw 3, `--overrides '{"mid_dilations": [1]}'
+# --misses`; next board / ratio / faint new black stones at frame 1:
+#   mid []   (session 8)  1000 steps  79.2% / 0.644 / 38 of 382
+#   mid [1]               1000 steps  94.0% / 0.348 / 1 of 382    <- this config
+#   mid [1, 1]            1000 steps  93.3% / 0.354 / 2 of 382
+#   mid [1], cw 6         1000 steps  89.3% / 0.521 / 0 of 382 (3 of 24 captured stones removed)
+#   mid [1], --steps 3000: 89.8 / 92.8 / 95.2 / 94.5 / 94.8% at 1000 / 1500 / 2000 / 2500 / 3000,
+#     ratio 0.159; at 3000 the only misses left are 2 faint stones and the 19 capture clips
+#     (4.75%; none of their 24 captured stones removed). 25% more time per step (426 s per 1000).
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -104,7 +115,7 @@ model:
     levels: [4, 4, 4, 4, 4, 4]
     kt: 3
     res_blocks: 1
-    mid_dilations: []
+    mid_dilations: [1]
     heads: 4
     decoder_pe: true
     temporal_cumsum: true
