@@ -69,8 +69,8 @@
 # Larger w draws the changes more boldly (White's replies too) but redraws the static board less
 # well (the ratio rises), which costs whole-board reads. Captures are still not drawn.
 # Session 9: mid_dilations [1] (one causal residual block, kt 3, at the latent grid before the last
-# layer: frame t's change now sees the first frame's features and code t-1, so the decoder draws a
-# stone where the board has room for it). Same harness, cw 3, `--overrides '{"mid_dilations": [1]}'
+# layer: frame t's change now sees the decoder inputs of times t-2..t too, for frame 1 the first
+# frame's features, so the decoder draws a stone on the board it can see). Same harness, cw 3, `--overrides '{"mid_dilations": [1]}'
 # --misses`; next board / ratio / faint new black stones at frame 1:
 #   mid []   (session 8)  1000 steps  79.2% / 0.644 / 38 of 382
 #   mid [1]               1000 steps  94.0% / 0.348 / 1 of 382    <- this config
