@@ -41,13 +41,13 @@ def main(argv: list[str] | None = None) -> None:
     for name, task in TASKS.items():
         for text in task.heldout_instructions:
             words = WordVocab.split(text)
-            known = {w for w in words if w in vocab}
-            best = best_tasks(known, task_words)
+            unknown = [w for w in words if w not in vocab]
+            best = best_tasks(set(words) - set(unknown), task_words)
             unclear = len(best) > 1 or best != [name]
             ambiguous += unclear
             total += 1
             print(
-                f"{name:22s} {text!r}: unknown {[w for w in words if w not in vocab]}, "
+                f"{name:22s} {text!r}: unknown {unknown}, "
                 f"best match {best}{'  <- ambiguous' if unclear else ''}"
             )
     print(f"{ambiguous} of {total} held-out phrasings do not single out their task")

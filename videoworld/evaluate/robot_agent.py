@@ -10,8 +10,8 @@ of the frozen tokenizer, codes the AR generated at earlier steps); the AR genera
 H codes and the next frame x̂_{t+1} (decoded by the tokenizer); the IDM maps (x̂_{t+1}, codes,
 x_t) to the action, which the env executes (supplement A). An IDM or oracle trained with
 ``proprio`` also gets the robot's state (``robot_obs``) at x_t, read from the env. The video-only
-transformer has no codes: its IDM gets the LDM's codes of its own predicted transition (x_t, x̂_{t+1} held for the
-H frames), the frozen LDM used as a fixed perception of change. The oracle reads the action off
+transformer has no codes: its IDM gets the LDM's codes of its own predicted transition (x_t,
+x̂_{t+1} held for the H frames), the frozen LDM used as a fixed perception of change. The oracle reads the action off
 its head directly; the expert plans from the simulator state.
 """
 
