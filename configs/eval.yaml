@@ -21,6 +21,13 @@ model:
     mover: idm
     max_retries: 8
     resample_pass: true   # a proposed pass is resampled like an illegal move
+    # branch (session 10): pool the IDM's moves over the AR's 8 most likely move codes z^1, each
+    # decoded greedily, weighted by P(z^1); retries are the pooled ranking's next moves. On the
+    # 721 test positions (one thread): legal 80.2 -> 90.6%, Best-Action 9.4 -> 10.3%,
+    # Action-Value 12.8 -> 16.4%, passes 25.8 -> 19.6% against greedy (branch 0); branch 16 gives
+    # the same (90.7 / 10.4%). Against random it changes nothing (0 and 1 of 10 wins). The
+    # video-only agent has no move code to branch on and stays greedy.
+    branch: 8
     opponents: [random, gnugo-l1, gnugo-l5, gnugo-l10]
     ladder: [[random, gnugo-l1], [gnugo-l1, gnugo-l10], [gnugo-l5, gnugo-l10]]
     arena_workers: 2

@@ -17,7 +17,7 @@ class ScriptedAgent(VideoWorldAgent):
     def __init__(self, proposals: list, max_retries: int, resample_pass: bool) -> None:
         self.proposals, self.calls = [move_to_class(m) for m in proposals], []
         self.max_retries, self.retry_temperature, self.retry_top_k = max_retries, 1.0, 0
-        self.resample_pass = resample_pass
+        self.resample_pass, self.branch = resample_pass, 0
 
     def render(self, board: Board) -> torch.Tensor:
         return torch.zeros(1, 3, 8, 8, dtype=torch.uint8)
@@ -69,3 +69,23 @@ def test_passes_when_no_candidate_is_a_legal_stone():
     agent = ScriptedAgent([(4, 4), None, (4, 4)], max_retries=2, resample_pass=True)
     move, stats = agent.choose(board_with_stone())
     assert move is None and stats["first_try_illegal"] and stats["retries"] == 2
+
+
+def test_branch_retries_the_next_most_likely_moves_without_sampling():
+    """With ``branch`` the candidates after an illegal first move are the pooled distribution's
+    next most likely moves (a pass among them is skipped), and nothing is sampled."""
+    agent = ScriptedAgent([], max_retries=3, resample_pass=True)
+    agent.branch = 4
+    ranked = [(4, 4), None, (3, 3), (0, 0)]
+
+    def propose(frames, temperature=0.0, top_k=0):
+        agent.calls.append((frames.shape[0], temperature))
+        logits = torch.full((1, PASS + 1), -10.0)
+        for rank, move in enumerate(ranked):
+            logits[0, move_to_class(move)] = -float(rank)
+        return {"logits": logits}
+
+    agent.propose = propose
+    move, stats = agent.choose(board_with_stone())
+    assert move == (3, 3) and stats["first_try_illegal"] and stats["retries"] == 2
+    assert agent.calls == [(1, 0.0)]

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from videoworld.ar.config import LayoutConfig, OptimConfig
-from videoworld.ar.generate import Sampling, generate
+from videoworld.ar.generate import Sampling, branch_first_free, generate
 from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.module import ARModule
 from videoworld.ar.vocab import (
@@ -97,6 +97,31 @@ def test_speculative_greedy_equals_greedy():
         assert torch.equal(generate(net, prefix, template, draft=draft), plain)
         if draft is plain:
             assert len(calls) < len(template) // 2, f"{len(calls)} calls for a right draft"
+
+
+def test_branch_first_free_enumerates_the_top_codes():
+    """Branching on z^1: the k most likely code ids (within the code range) in order, with their
+    log-probabilities; branch 0 continued greedily is the greedy output."""
+    vocab = Vocab(frame_vocab=20, code_vocab=10)
+    layout = GoLayout(vocab, H=3, tokens_per_frame=4, predict="codes+video")
+    net = _net(vocab.size)
+    prefix = layout.prefix(torch.randint(0, 20, (3, 4)))
+    template = layout.template()
+    head, logp, filled = branch_first_free(net, prefix, template, k=4)
+    assert head.shape == (12, filled) and filled == 2 and logp.shape == (3, 4)
+    assert (head[:, 0] == ACT_START).all()
+    with torch.no_grad():
+        ctx = torch.cat([prefix, torch.full((3, 1), ACT_START)], 1)
+        ref = torch.log_softmax(net.logits(net(ctx)[:, -1], *vocab.range(CODE)).float(), -1)
+    top = ref.topk(4, -1)
+    assert torch.equal(head[:, 1].view(3, 4), top.indices + vocab.code_offset)
+    torch.testing.assert_close(logp, top.values)
+    assert (logp[:, :-1] >= logp[:, 1:]).all()
+    rest = generate(net, torch.cat([prefix.repeat_interleave(4, 0), head], 1), template[filled:])
+    branched = torch.cat([head, rest], 1).view(3, 4, -1)
+    assert torch.equal(branched[:, 0], generate(net, prefix, template))
+    with pytest.raises(ValueError, match="branch k must be in 1..10"):
+        branch_first_free(net, prefix, template, k=11)
 
 
 @pytest.mark.parametrize(

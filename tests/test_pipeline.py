@@ -91,3 +91,30 @@ def test_videoworld_gtp_engine_plays_gnugo_with_smoke_checkpoints(smoke_pipeline
     result = play_game(ours, {"kind": "gtp", "level": 1, "seed": 0}, referee=None, max_moves=16)
     assert not result.void, result.reason
     assert len(result.moves) >= 4 and result.illegal_by is None
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_branch_pools_the_top_codes_into_move_probabilities(smoke_pipeline):
+    """``branch`` k on the smoke chain's checkpoints: the pooled moves are a distribution, and
+    k = 1 is the greedy agent (its one branch is the greedy z^1, decoded greedily)."""
+    import torch
+
+    from videoworld.evaluate.agent import PASS, VideoWorldPlayer
+    from videoworld.go.board import Board
+
+    runs = smoke_pipeline["runs"]
+    ckpts = dict(ar_ckpt=str(runs / "ar/checkpoints/best.ckpt"))
+    ckpts.update(idm_ckpt=str(runs / "idm/checkpoints/best.ckpt"), config="configs/smoke/eval.yaml")
+    board = Board(9)
+    board.play((2, 2))
+    board.play((6, 6))
+    agents = {k: VideoWorldPlayer(**ckpts, branch=k).agent for k in (0, 1, 4)}
+    frame = agents[0].render(board).expand(3, -1, -1, -1)
+    out = {k: a.propose(frame) for k, a in agents.items()}
+    assert out[4]["logits"].shape == (3, PASS + 1)
+    torch.testing.assert_close(out[4]["logits"].exp().sum(-1), torch.ones(3))
+    assert torch.equal(out[1]["logits"].argmax(-1), out[0]["logits"].argmax(-1))
+    assert torch.equal(out[4]["next_frame"], out[0]["next_frame"])  # the top branch's frame
+    move, stats = agents[4].choose(board)
+    assert move is None or board.is_legal(move)

@@ -240,6 +240,27 @@ def test_oracle_proprio_is_causal_and_required():
         proprio_features(torch.zeros(3, 2, 14))
 
 
+def test_oracle_current_state_only_ignores_the_state_history():
+    """With ``proprio_history: false`` only the last step's state is read: earlier states change
+    nothing (no previous action to copy off them), the last state changes the last output."""
+    import torch
+    import yaml
+
+    from videoworld.ar.oracle import OracleModule
+
+    init = yaml.safe_load((SMOKE / "ar_oracle.yaml").read_text())["model"]["init_args"]
+    oracle = OracleModule(**{**init, "proprio": True, "proprio_history": False}).eval()
+    tokens, words = torch.randint(0, 1000, (3, 2, 4, 4)), ["open the drawer"] * 3
+    state = torch.rand(3, 2, 15)
+    out = oracle(tokens, words, state)
+    earlier, last = state.clone(), state.clone()
+    earlier[:, 0] += 1.0
+    last[:, 1] += 1.0
+    assert torch.equal(oracle(tokens, words, earlier), out)
+    moved = oracle(tokens, words, last)
+    assert torch.equal(moved[:, 0], out[:, 0]) and not torch.allclose(moved[:, 1], out[:, 1])
+
+
 def test_append_step_repeats_finished_envs_and_keeps_the_last_steps():
     """The agents' per-env histories (tokens, codes, robot states) share one step function."""
     import torch

@@ -15,7 +15,11 @@
 # (seed 0) and 33.3% (seed 1), against 36.1% and 38.9% without; Push fell to 2 of 48 (10 of 48
 # without). A state history lets a cloned policy read its last action off the state and copy it
 # (the "copycat" failure of behaviour cloning with histories) instead of finding the block in
-# the frame; untested. Off, so the oracle stays the strongest reference.
+# the frame. proprio_history false (session 10): the state of the current step only.
+# Oracle-only evals, two seeds each on that session's tokenizer: 41.7% and 38.9% (Push 9 of 48)
+# against 36.1% and 43.1% without the state (Push 9 of 48): it takes back what the state history
+# lost, and no more. Off, so the oracle stays the strongest reference (at equal success, the
+# simpler one).
 seed_everything: 0
 trainer:
   accelerator: cpu
@@ -47,7 +51,8 @@ model:
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
     gripper_weight: 0.1
     chunk: 8
-    proprio: false        # the robot state too (see above: measured worse)
+    proprio: false        # the robot state too (see above: worse with its history, equal without)
+    proprio_history: true # with proprio: every step's state (false: the current step's only)
     ensemble_decay: 0.01
 data:
   class_path: videoworld.ar.robot_data.OracleRobotData

@@ -19,6 +19,7 @@ model:
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
     mover: idm
     max_retries: 2
+    branch: 2             # as the default's 8: pooled over the top move codes
     opponents: [gnugo-l1]
     ladder: []
     arena_workers: 1

@@ -12,6 +12,10 @@ model): for Go the guess for the next frame is the current frame, which a move c
 tokens only. A run of drafted slots is fed in one forward call; the greedy choices are checked
 against the draft and the cache is rolled back to the first disagreement, so the result is the
 greedy result, in one forward call per disagreement instead of one per slot.
+
+:func:`branch_first_free` enumerates instead of sampling: it takes the k most likely ids of the
+first free slot (for Go, the first code z^1, which names the move) with their log-probabilities,
+and the rest is then decoded greedily once per branch.
 """
 
 from __future__ import annotations
@@ -85,6 +89,37 @@ def generate(
         seq = torch.cat([seq, tok], dim=1)
         pending = torch.cat([pending, tok], dim=1)
     return torch.cat(out, dim=1)
+
+
+@torch.inference_mode()
+def branch_first_free(
+    model: Transformer,
+    prefix: torch.Tensor,
+    template: Sequence[Slot],
+    k: int,
+    words: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor, int]:
+    """The ``k`` most likely ids of the first free slot of ``template`` after ``prefix`` [B, P].
+
+    Returns ``head`` [B * k, j + 1] (the forced slots before it, then its id: row ``b * k + i``
+    is row b's i-th most likely id), ``logprob`` [B, k] of those ids within the slot's range, and
+    the number of template slots ``head`` fills (j + 1): continue with ``template[j + 1:]``
+    after ``cat(prefix.repeat_interleave(k, 0), head)``."""
+    free = [j for j, slot in enumerate(template) if slot.forced is None]
+    if not free:
+        raise ValueError("the template has no free slot to branch on")
+    j, b = free[0], prefix.shape[0]
+    slot = template[j]
+    if not 1 <= k <= slot.hi - slot.lo:
+        raise ValueError(f"branch k must be in 1..{slot.hi - slot.lo} (ids of the slot), got {k}")
+    forced = torch.tensor([s.forced for s in template[:j]], dtype=torch.long, device=prefix.device)
+    ctx = torch.cat([prefix, forced.expand(b, -1)], dim=1)
+    logp = torch.log_softmax(
+        model.logits(model(ctx, words=words)[:, -1], slot.lo, slot.hi).float(), -1
+    )
+    top = logp.topk(k, dim=-1)
+    head = torch.cat([forced.expand(b * k, -1), (top.indices.reshape(-1, 1) + slot.lo)], dim=1)
+    return head, top.values, j + 1
 
 
 def _greedy(model: Transformer, hidden: torch.Tensor, slot: Slot) -> torch.Tensor:

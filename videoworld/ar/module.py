@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from einops import rearrange, reduce
 
 from videoworld.ar.config import DOMAINS, LayoutConfig, OptimConfig, as_dataclass, check_history
-from videoworld.ar.generate import Sampling, generate
+from videoworld.ar.generate import Sampling, branch_first_free, generate
 from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.tokenizer import load_frozen_tokenizer
 from videoworld.ar.vocab import (
@@ -264,13 +264,17 @@ class ARModule(L.LightningModule):
         use_cache: bool = True,
         decode: bool = True,
         speculative: bool = True,
+        branch: int = 0,
     ) -> dict[str, torch.Tensor]:
         """One Go move from boards ``tokens_xt`` [B, h, w] -> ``codes`` [B, H] (unless
         ``predict: video``), ``next_tokens`` [B, h, w] (unless ``predict: codes``) and, with a
         tokenizer, ``next_frame`` [B, 3, S, S] in [0, 1]. Greedy by default; ``temperature`` > 0
         samples, optionally from the ``top_k`` most likely ids. ``speculative`` (greedy with the
         cache only): check x_t's tokens as the guess for x_{t+1} in blocks (same output, fewer
-        forward calls)."""
+        forward calls). ``branch`` k > 0: the k most likely ids of the first generated slot
+        (z^1, the move, with codes; else the next frame's first token), each continued greedily:
+        every output has B * k rows (row ``b * k + i``: board b's i-th branch), and
+        ``branch_logprob`` [B, k] holds the branches' log-probabilities."""
         if self.cfg.domain != "go":
             raise ValueError(
                 "generate_move is for the Go layout: use generate_step for robot sequences"
@@ -280,17 +284,31 @@ class ARModule(L.LightningModule):
         prefix = self.layout.prefix(rearrange(tokens_xt.to(self.device).long(), "b h w -> b (h w)"))
         greedy_cached = speculative and temperature <= 0 and use_cache  # where a guess is used
         draft = self.layout.draft(tokens_xt.to(self.device)) if greedy_cached else None
+        template, head, logprob = self.template, None, None
+        if branch > 0:
+            if temperature > 0:
+                raise ValueError(
+                    "branch enumerates z^1 and decodes the rest greedily: temperature 0"
+                )
+            head, logprob, filled = branch_first_free(self.net, prefix, template, branch)
+            prefix = torch.cat([prefix.repeat_interleave(branch, 0), head], dim=1)
+            template = template[filled:]
+            draft = None  # the branches leave x_t at different slots: a shared check saves nothing
         out = generate(
             self.net,
             prefix,
-            self.template,
+            template,
             Sampling(temperature, top_k),
             None,
             use_cache,
             generator,
             draft,
         )
+        if head is not None:
+            out = torch.cat([head, out], dim=1)
         res = self.layout.split_generated(out)
+        if logprob is not None:
+            res["branch_logprob"] = logprob
         if "next_tokens" in res:
             h, w = self.cfg.grid
             res["next_tokens"] = rearrange(res["next_tokens"], "b (h w) -> b h w", h=h, w=w)

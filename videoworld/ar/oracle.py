@@ -12,7 +12,9 @@ executes the temporal ensemble of the chunks that cover the current step
 ``<im_end>`` input also gets a linear embedding of the robot's own state (CALVIN's
 ``robot_obs``: TCP position, Euler angles as sine/cosine, gripper width and last gripper command),
 as CALVIN's policies read it (off by default: with a state history it did worse at Push,
-``docs/BENCHMARKS.md``). It reads action labels on every training
+``docs/BENCHMARKS.md``); ``proprio_history: false`` gives the state of the current (last) step
+only, so that the policy cannot read its previous actions off the state history (behaviour
+cloning's "copycat" shortcut, Wen et al., 2020). It reads action labels on every training
 episode (``OracleRobotData``): the upper reference that VideoWorld, trained without labels except
 for its small IDM subset, is compared against. Same config sizes and step budget as the AR.
 """
@@ -62,6 +64,9 @@ class OracleModule(L.LightningModule):
         optim: AdamW and its warm-up/decay schedule (as the AR stage).
         gripper_weight: weight of the gripper's binary cross-entropy against the MSE.
         chunk: actions regressed from each step (1 = that step's only; at most the clips' H).
+        proprio: each step's ``<im_end>`` also reads the robot state (``robot_obs``).
+        proprio_history: with ``proprio``, the state of every step of the history (``True``)
+            or of the last step only (``False``; the earlier steps see frames only).
         ensemble_decay: the closed loop averages the predictions for the current step made by
             the last ``chunk`` calls, the j-th oldest weighted by ``exp(-ensemble_decay * j)``
             (ACT's ``m``: 0 = a plain mean; large = the oldest chunk only).
@@ -76,6 +81,7 @@ class OracleModule(L.LightningModule):
         chunk: int = 1,
         ensemble_decay: float = 0.01,
         proprio: bool = False,
+        proprio_history: bool = True,
     ) -> None:
         super().__init__()
         model, layout = as_dataclass(TransformerConfig, model), as_dataclass(LayoutConfig, layout)
@@ -135,7 +141,10 @@ class OracleModule(L.LightningModule):
                 )
             state = self.proprio(proprio_features(robot_obs.to(self.device)))  # [B, k, d]
             extra = state.new_zeros((*ids.shape, state.shape[-1]))
-            extra[:, pos] = state
+            if self.hparams.proprio_history:
+                extra[:, pos] = state
+            else:  # the current state only: no previous states to copy actions from
+                extra[:, pos[-1]] = state[:, -1]
         hidden = self.net(ids, words=words, extra=extra)
         out = self.action_head(hidden[:, pos].float())
         return rearrange(out, "b k (c a) -> b k c a", c=self.chunk)

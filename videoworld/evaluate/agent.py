@@ -11,6 +11,13 @@ default) a proposed pass is resampled the same way: the agent passes only when n
 candidates is a legal move (a pass is legal, so without it a pass ends the search at once, and a
 model that draws no new stone when unsure passes away the game). ``last_stats`` says whether the
 first proposal was illegal (the engine counts it for the legal rate) or a pass.
+
+``branch`` k > 0 reads the model's move distribution instead of one greedy sample: the AR's k
+most likely first codes z^1 (which name the move, paper Sec. 3.2), each decoded greedily into
+the rest of the codes and the next frame, each mapped by the IDM to move probabilities, are
+pooled weighted by the AR's probability of their z^1 (renormalised over the k). The first
+proposal is the pooled distribution's most likely move; the candidates after an illegal one are
+its next most likely moves (up to ``max_retries``), not samples.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from einops import repeat
+from einops import rearrange, repeat
 
 from videoworld.go.board import BLACK, WHITE, Board, Move
 from videoworld.go.render import get_renderer, move_between, read_board
@@ -79,6 +86,7 @@ class VideoWorldAgent:
         seed: int = 0,
         ldm: Any | None = None,
         resample_pass: bool = True,
+        branch: int = 0,
     ) -> None:
         if mover not in ("idm", "reader"):
             raise ValueError(f"mover must be 'idm' or 'reader', got {mover!r}")
@@ -96,8 +104,19 @@ class VideoWorldAgent:
             retry_top_k,
         )
         self.resample_pass = resample_pass
+        if branch < 0 or (branch > 0 and mover != "idm"):
+            raise ValueError(
+                f"branch must be >= 0 and needs mover 'idm' (move probabilities), got branch "
+                f"{branch} with mover {mover!r}"
+            )
+        self.branch = branch
         self.generator = torch.Generator().manual_seed(seed)
         self.video_only = not ar.layout.with_codes
+        if branch and self.video_only:
+            raise ValueError(
+                "branch enumerates the move code z^1, and this AR generates no codes (ldm: none): "
+                "use branch 0 for the video-only agent"
+            )
         self.ldm = ldm
         if self.video_only and mover == "idm" and ldm is None:
             raise ValueError(
@@ -110,14 +129,19 @@ class VideoWorldAgent:
         self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0
     ) -> dict[str, torch.Tensor]:
         """Frames uint8 [B, 3, S, S] of Black-to-move boards -> move ``logits`` [B, 82] (or reader
-        moves as one-hot), the generated ``next_frame`` and ``codes``."""
+        moves as one-hot), the generated ``next_frame`` and ``codes`` (with ``branch``: the log
+        of the pooled move probabilities, and the most likely branch's frame and codes)."""
         tokens = self.tokenizer.encode(frames)
+        k = self.branch if temperature <= 0 else 0
         gen = self.ar.generate_move(
             tokens,
             temperature=temperature,
             top_k=top_k,
             generator=self.generator if temperature > 0 else None,
+            branch=k,
         )
+        if k:
+            frames = frames.repeat_interleave(k, 0)
         next_frame = gen["next_frame"]
         if self.mover == "reader":
             logits = torch.full((frames.shape[0], PASS + 1), -1e9)
@@ -137,7 +161,14 @@ class VideoWorldAgent:
                 )
                 codes = self.ldm.codes(clip).cpu()
             logits = self.idm.predict_move(next_frame, codes, frames)
-        return {"logits": logits, "next_frame": next_frame, "codes": gen.get("codes")}
+        codes = gen.get("codes")
+        if k:  # pool the branches' move probabilities, weighted by P(z^1) within the top k
+            weight = torch.softmax(gen["branch_logprob"].float(), -1)
+            probs = rearrange(torch.softmax(logits.float(), -1), "(b k) m -> b k m", k=k)
+            logits = torch.einsum("bk,bkm->bm", weight, probs).clamp_min(1e-12).log()
+            next_frame = next_frame[::k]
+            codes = None if codes is None else codes[::k]
+        return {"logits": logits, "next_frame": next_frame, "codes": codes}
 
     def render(self, board: Board) -> torch.Tensor:
         grid = as_black(board.grid, board.to_move)
@@ -148,15 +179,20 @@ class VideoWorldAgent:
         """A legal move for the side to move (pass after ``max_retries`` failed candidates)."""
         start = time.perf_counter()
         frame = self.render(board)
-        first = class_to_move(int(self.propose(frame)["logits"][0].argmax()), board.size)
+        logits = self.propose(frame)["logits"][0]
+        first = class_to_move(int(logits.argmax()), board.size)
         stats = {"first_try_illegal": False, "first_try_pass": first is None, "retries": 0}
         move = self._accept(first, board)
         if move is None and first is not None:
             stats["first_try_illegal"] = True
         if move is None and self.max_retries > 0 and (first is not None or self.resample_pass):
-            batch = frame.expand(self.max_retries, -1, -1, -1)
-            logits = self.propose(batch, self.retry_temperature, self.retry_top_k)["logits"]
-            for i, idx in enumerate(logits.argmax(-1).tolist()):
+            if self.branch:  # the pooled distribution's next most likely moves
+                ranked = logits.argsort(descending=True)[1 : 1 + self.max_retries].tolist()
+            else:
+                batch = frame.expand(self.max_retries, -1, -1, -1)
+                sampled = self.propose(batch, self.retry_temperature, self.retry_top_k)["logits"]
+                ranked = sampled.argmax(-1).tolist()
+            for i, idx in enumerate(ranked):
                 stats["retries"] = i + 1
                 cand = class_to_move(idx, board.size)
                 if cand is None and not self.resample_pass:
@@ -200,6 +236,7 @@ class VideoWorldPlayer:
         config: str | None = None,
         threads: int = 1,
         ldm_ckpt: str | None = None,
+        branch: int | None = None,
     ) -> None:
         """Unset arguments come from ``config`` (an eval YAML, default ``configs/eval.yaml``:
         its ``model.init_args``), whose paths follow ``$VW_RUNS`` (the main job's ``runs/go``)."""
@@ -210,6 +247,7 @@ class VideoWorldPlayer:
         max_retries = spec.get("max_retries", 8) if max_retries is None else max_retries
         if resample_pass is None:
             resample_pass = spec.get("resample_pass", True)
+        branch = spec.get("branch", 0) if branch is None else branch
         from videoworld.ar.module import ARModule
 
         torch.set_num_threads(threads)
@@ -217,6 +255,8 @@ class VideoWorldPlayer:
         ar = ARModule.load_from_checkpoint(
             _require(Path(ar_ckpt), "make ar", "AR"), map_location="cpu"
         )
+        if not ar.layout.with_codes:
+            branch = 0  # no move code to enumerate: the video-only agent decodes greedily
         idm = ldm = None
         if mover == "idm":
             from videoworld.idm.module import load_idm
@@ -232,6 +272,7 @@ class VideoWorldPlayer:
             seed=seed,
             ldm=ldm,
             resample_pass=resample_pass,
+            branch=branch,
         )
         self.last_stats: dict[str, Any] = {}
 

@@ -54,9 +54,13 @@ class GoEvalModule(L.LightningModule):
         ldm_ckpt: the LDM, used only by the video-only agent's IDM (its AR generates no codes:
             the IDM gets the LDM's codes of the current frame and the generated next frame).
         mover: ``idm`` or ``reader`` (the release's pixel reader).
-        max_retries: sampled candidates tried after an illegal first proposal (then pass).
+        max_retries: candidates tried after an illegal first proposal (then pass): sampled,
+            or with ``branch`` the pooled ranking's next moves.
         resample_pass: a proposed pass is resampled like an illegal move (the agent passes only
             when no candidate is a legal stone); ``False`` accepts the model's passes.
+        branch: k > 0 pools the IDM's moves over the AR's k most likely first codes z^1 (each
+            decoded greedily) instead of one greedy sample (:class:`VideoWorldAgent`); 0: greedy.
+            VideoWorld only: the video-only AR generates no move code, and decodes greedily.
         opponents: arena opponents of each agent, names from :data:`OPPONENTS`.
         ladder: extra reference pairings played among opponents (anchor the Elo scale).
         arena_workers: processes playing games in parallel.
@@ -72,6 +76,7 @@ class GoEvalModule(L.LightningModule):
         mover: str = "idm",
         max_retries: int = 8,
         resample_pass: bool = True,
+        branch: int = 0,
         opponents: tuple[str, ...] = ("random", "gnugo-l1", "gnugo-l5", "gnugo-l10"),
         ladder: tuple[tuple[str, str], ...] = (
             ("random", "gnugo-l1"),
@@ -108,12 +113,13 @@ class GoEvalModule(L.LightningModule):
                 "ldm_ckpt": str(hp.ldm_ckpt) if hp.ldm_ckpt else None,
                 "max_retries": hp.max_retries,
                 "resample_pass": hp.resample_pass,
+                "branch": hp.branch,
                 "name": "videoworld",
             }
         }
         if hp.video_only_ckpt:
             specs["video-only"] = dict(
-                specs["videoworld"], ar_ckpt=str(hp.video_only_ckpt), name="video-only"
+                specs["videoworld"], ar_ckpt=str(hp.video_only_ckpt), name="video-only", branch=0
             )
         return specs
 
@@ -137,6 +143,7 @@ class GoEvalModule(L.LightningModule):
                 seed=hp.seed,
                 ldm=ldm,
                 resample_pass=hp.resample_pass,
+                branch=spec["branch"],
             )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
