@@ -109,14 +109,11 @@ class VideoWorldAgent:
                 f"branch must be >= 0 and needs mover 'idm' (move probabilities), got branch "
                 f"{branch} with mover {mover!r}"
             )
-        self.branch = branch
         self.generator = torch.Generator().manual_seed(seed)
         self.video_only = not ar.layout.with_codes
-        if branch and self.video_only:
-            raise ValueError(
-                "branch enumerates the move code z^1, and this AR generates no codes (ldm: none): "
-                "use branch 0 for the video-only agent"
-            )
+        # branch enumerates the move code z^1: a video-only AR (ldm: none) has none, and decodes
+        # greedily (its first slot is a frame token; branching on it gained nothing, session 10)
+        self.branch = 0 if self.video_only else branch
         self.ldm = ldm
         if self.video_only and mover == "idm" and ldm is None:
             raise ValueError(
@@ -255,8 +252,6 @@ class VideoWorldPlayer:
         ar = ARModule.load_from_checkpoint(
             _require(Path(ar_ckpt), "make ar", "AR"), map_location="cpu"
         )
-        if not ar.layout.with_codes:
-            branch = 0  # no move code to enumerate: the video-only agent decodes greedily
         idm = ldm = None
         if mover == "idm":
             from videoworld.idm.module import load_idm

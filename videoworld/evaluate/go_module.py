@@ -119,7 +119,7 @@ class GoEvalModule(L.LightningModule):
         }
         if hp.video_only_ckpt:
             specs["video-only"] = dict(
-                specs["videoworld"], ar_ckpt=str(hp.video_only_ckpt), name="video-only", branch=0
+                specs["videoworld"], ar_ckpt=str(hp.video_only_ckpt), name="video-only"
             )
         return specs
 
@@ -143,7 +143,7 @@ class GoEvalModule(L.LightningModule):
                 seed=hp.seed,
                 ldm=ldm,
                 resample_pass=hp.resample_pass,
-                branch=spec["branch"],
+                branch=hp.branch,
             )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
