@@ -6,8 +6,16 @@ not generalise, or because it does not fit its own demonstrations?
    same number of rollouts per task, at most ``--max-steps`` steps.
 2. Open loop on the recorded frames of the first training episodes: the oracle's action against
    the recorded one (MSE of the six continuous dims over the first ``--open-loop-steps`` steps).
+3. With ``--approach``, instead: where the closed loop goes wrong. For each fresh eval seed the
+   scripted expert plans from the reset state (not executed); its second waypoint is the contact
+   point (under the block's side, between the drawer handle and face, at the switch or the
+   button). Per rollout: the closest the oracle's TCP comes to that point, and the share of steps
+   whose commanded target is more than 5 cm from the TCP (the arm is blocked, e.g. by the table,
+   while the relative actions keep moving the target away; the env only clips it to the
+   workspace).
 
     .venv/bin/python -m benchmarks.robot_oracle --ckpt runs/robot/ar_oracle/checkpoints/best.ckpt
+    .venv/bin/python -m benchmarks.robot_oracle --approach --per-task 2
 
 Action labels are read here, by a diagnostic of the action-supervised baseline.
 """
@@ -87,6 +95,51 @@ def open_loop(agent, episode: dict, steps: int) -> tuple[float, np.ndarray, np.n
     return err, pred[0, :6], acts[0, :6]
 
 
+@torch.no_grad()
+def approach(module: RobotEvalModule, jobs: list[dict], max_steps: int) -> list[dict]:
+    """Closed-loop oracle rollouts, one job at a time: success, the TCP's closest distance to the
+    expert's planned contact point, and the share of steps with the target > 5 cm off the TCP."""
+    from videoworld.envs.expert import ScriptedExpert
+
+    agent, env, out = module.agents["oracle"], module._env(0), []
+    for job in jobs:
+        env.instruction_split = job["instruction_split"]
+        obs, info = env.reset(seed=job["seed"], options={"task": job["task"]})
+        expert = ScriptedExpert(env, seed=job["seed"])
+        expert.reset()
+        contact = expert.plan[1].pos
+        agent.reset(obs["rgb_static"][None], [info["instruction"]], [env], [job["seed"]])
+        frame, closest, runaway, ok, steps = obs["rgb_static"], np.inf, 0, False, 0
+        while steps < max_steps:
+            steps += 1
+            action = np.asarray(agent.act(frame[None], [0])[0], np.float32)
+            obs, _, terminated, truncated, info = env.step(action)
+            frame = obs["rgb_static"]
+            tcp = np.asarray(env.unwrapped.scene.robot.tcp_pose()[0])
+            closest = min(closest, float(np.linalg.norm(tcp - contact)))
+            runaway += float(np.linalg.norm(env.unwrapped.target_pos - tcp)) > 0.05
+            if terminated or truncated:
+                ok = bool(info["success"])
+                break
+        out.append({**job, "success": ok, "closest_m": closest, "runaway": runaway / steps})
+    return out
+
+
+def print_approach(recs: list[dict]) -> None:
+    by_group: dict[str, list[dict]] = {}
+    for r in recs:
+        by_group.setdefault(r["group"], []).append(r)
+    for group, rs in sorted(by_group.items()):
+        close = np.array([r["closest_m"] for r in rs])
+        print(
+            f"{group}: {sum(r['success'] for r in rs)}/{len(rs)} succeeded; closest approach to "
+            f"the contact point: median {100 * np.median(close):.1f} cm, within 2 cm in "
+            f"{int((close < 0.02).sum())}/{len(rs)}; steps with the target > 5 cm off the TCP: "
+            f"{100 * np.mean([r['runaway'] for r in rs]):.0f}% (failed rollouts: "
+            f"{100 * np.mean([r['runaway'] for r in rs if not r['success']] or [0]):.0f}%)"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -101,6 +154,9 @@ def main() -> None:
     parser.add_argument("--open-loop-episodes", type=int, default=3)
     parser.add_argument("--open-loop-steps", type=int, default=40)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--approach", action="store_true", help="only the contact-point diagnostic (3.)"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     module = RobotEvalModule(
@@ -114,6 +170,11 @@ def main() -> None:
     fresh = RobotEvalData(
         data_dir=args.data, rollouts_per_task=args.per_task, instruction_splits=["train"]
     ).jobs()
+    if args.approach:
+        t0 = time.time()
+        print_approach(approach(module, fresh, args.max_steps))
+        print(f"{len(fresh)} rollouts in {time.time() - t0:.0f} s")
+        return
     episodes = training_episodes(args.data / "episodes" / "train", 12 * args.per_task)
     seen = [
         {

@@ -26,6 +26,8 @@ from sgfmill import common, sgf
 from videoworld.go.board import Board, IllegalMove
 from videoworld.go.gtp import DEFAULT_GNUGO, GTPEngine, GTPError
 
+OPPONENTS = ("self", "random")
+
 GAME_NAME = "game_{:06d}.sgf"
 SAVE_EVERY = 10  # games between manifest updates
 _ENGINE: GTPEngine | None = None  # one engine per worker process
@@ -48,15 +50,25 @@ def play_game(
     komi: float = 7.5,
     random_opening: int = 2,
     max_moves: int = 200,
+    opponent: str = "self",
+    opponent_colour: str = "w",
 ) -> sgf.Sgf_game:
     """Play one self-play game on ``engine`` and return it as an SGF game.
 
     The engine gets ``set_random_seed seed`` and ``level level`` first (GNU Go commands; other
     engines that refuse them keep their own settings). The opening moves are random legal moves
     chosen by :class:`random.Random` ``(seed)``; the rest are the engine's ``genmove`` for both
-    colours. Every move is checked by our rules (:class:`videoworld.go.board.Board`).
+    colours, except ``opponent_colour``'s when ``opponent`` is ``"random"``. Every move is checked
+    by our rules (:class:`videoworld.go.board.Board`).
     """
+    if opponent not in OPPONENTS:
+        raise ValueError(f"opponent {opponent!r} is not known: use one of {OPPONENTS}")
+    if opponent_colour not in ("b", "w"):
+        raise ValueError(f"opponent_colour {opponent_colour!r} is not known: use 'b' or 'w'")
+    from videoworld.evaluate.players import RandomPlayer
+
     rng = random.Random(seed)
+    weak = RandomPlayer(seed) if opponent == "random" else None
     for cmd in (f"set_random_seed {seed}", f"level {level}"):
         try:
             engine.send(cmd)
@@ -69,6 +81,9 @@ def play_game(
         colour = board.to_move
         if len(board.moves) < random_opening:
             move = rng.choice(board.legal_moves())
+            engine.play(colour, _vertex(move, size))
+        elif weak is not None and colour == opponent_colour:
+            move = weak.genmove(board)
             engine.play(colour, _vertex(move, size))
         else:
             reply = engine.genmove(colour).strip().lower()
@@ -92,16 +107,22 @@ def play_game(
     game = sgf.Sgf_game(size=size)
     root = game.get_root()
     name = f"GNU Go level {level}"
+    names = {"b": name, "w": name}
+    if weak is not None:
+        names[opponent_colour] = "random"
     for prop, value in (
         ("KM", komi),
         ("RU", "Chinese"),
-        ("PB", name),
-        ("PW", name),
+        ("PB", names["b"]),
+        ("PW", names["w"]),
         ("RE", result),
         ("GN", f"selfplay-{index:06d}"),
     ):
         root.set(prop, value)
-    root.set("GC", f"seed={seed} level={level} random_opening={random_opening}")
+    comment = f"seed={seed} level={level} random_opening={random_opening}"
+    if weak is not None:
+        comment += f" opponent=random opponent_colour={opponent_colour}"
+    root.set("GC", comment)
     for colour, move in board.moves:
         game.extend_main_sequence().set_move(colour, move)
     return game
@@ -144,6 +165,8 @@ def generate(
     timeout: float = 120.0,
     start: int = 0,
     command: str = "",
+    opponent: str = "self",
+    opponent_colour: str = "w",
 ) -> dict:
     """Generate games ``start .. start+games-1`` into ``out`` (skipping finished ones) and write
     ``manifest.json``. Returns the manifest."""
@@ -156,7 +179,16 @@ def generate(
     for stale in out.glob("*.partial"):
         stale.unlink()
     levels = list(levels)
-    opts = dict(size=size, komi=komi, random_opening=random_opening, max_moves=max_moves)
+    if opponent not in OPPONENTS:
+        raise SystemExit(f"--opponent {opponent!r} is not known: use one of {', '.join(OPPONENTS)}")
+    opts = dict(
+        size=size,
+        komi=komi,
+        random_opening=random_opening,
+        max_moves=max_moves,
+        opponent=opponent,
+        opponent_colour=opponent_colour,
+    )
     jobs = [
         (i, levels[i % len(levels)], seed + i, opts, str(out))
         for i in range(start, start + games)
@@ -173,6 +205,8 @@ def generate(
         "komi": komi,
         "size": size,
         "max_moves": max_moves,
+        "opponent": opponent,
+        "opponent_colour": opponent_colour if opponent != "self" else None,
         "games_requested": [start, start + games],
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "command": command or " ".join(["python -m data_recipes.go_selfplay", *sys.argv[1:]]),
@@ -223,6 +257,12 @@ def main(argv: Sequence[str] | None = None) -> dict:
     p.add_argument("--size", type=int, default=9)
     p.add_argument("--komi", type=float, default=7.5)
     p.add_argument("--max-moves", type=int, default=200, help="stop a game after this many plies")
+    p.add_argument(
+        "--opponent", choices=OPPONENTS, default="self", help="'random': one colour plays randomly"
+    )
+    p.add_argument(
+        "--opponent-colour", choices=("b", "w"), default="w", help="the random player's colour"
+    )
     p.add_argument("--workers", type=int, default=None, help="engine processes (default: cores)")
     p.add_argument("--engine", default=DEFAULT_GNUGO, help="GTP engine command line")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds per engine reply")
@@ -244,6 +284,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
         args.timeout,
         args.start,
         cmd,
+        args.opponent,
+        args.opponent_colour,
     )
 
 

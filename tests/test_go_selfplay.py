@@ -72,3 +72,30 @@ def test_selfplay_writes_resumable_legal_games_and_labels(gnugo, tmp_path):
     assert data["complete"] and data["test_game_ids"] == [0] and data["num_labels"] >= 1
     first = next(iter(data["labels"].values()))
     assert first["to_move"] == "b" and first["best"] and first["top_moves"][0][0]
+
+
+@pytest.mark.gnugo
+def test_selfplay_against_random_records_the_random_players_moves(gnugo, tmp_path):
+    from sgfmill import sgf
+
+    from videoworld.evaluate.players import RandomPlayer
+    from videoworld.go.board import Board
+
+    out = tmp_path / "vs_random"
+    args = ["--out", str(out), "--games", "1", "--levels", "1", "--workers", "1"]
+    manifest = go_selfplay.main(args + ["--seed", "7", "--opponent", "random", "--max-moves", "60"])
+    assert manifest["opponent"] == "random" and manifest["opponent_colour"] == "w"
+    root = sgf.Sgf_game.from_bytes((out / "game_000000.sgf").read_bytes()).get_root()
+    assert root.get("PW") == "random" and root.get("PB") == "GNU Go level 1"
+    assert "opponent=random" in root.get("GC")
+    (game,), _ = load_games(out)
+    # White's moves after the random opening are the seeded random player's, replayed here
+    weak, board, white_moves = RandomPlayer(7), Board(9, komi=7.5), 0
+    for ply, (colour, move) in enumerate(game.moves):
+        if colour == "w" and ply >= 2:
+            assert weak.genmove(board) == move, f"ply {ply}"
+            white_moves += 1
+        board.play(move, colour)
+    assert white_moves >= 10
+    with pytest.raises(SystemExit, match="not known"):
+        go_selfplay.generate(tmp_path / "x", games=1, opponent="gnugo")

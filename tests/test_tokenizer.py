@@ -133,6 +133,25 @@ def test_smoke_config_overfits_one_batch(frames_root):
     assert losses[0] / min(losses[-10:]) >= 10, (losses[0], losses[-10:])
 
 
+def test_hard_pixel_term_ranks_a_lost_small_object_worse():
+    """Two reconstructions with the same mean L1 error: the error spread over the frame, or
+    concentrated on a 4x4 object (1.6% of a 32-px frame, like a block the decoder painted over).
+    The plain loss cannot tell them apart; the hard-pixel term (worst 2% of each frame's
+    pixels) makes the lost object cost more."""
+    x = torch.zeros(2, 3, 32, 32)
+    spread = x + 16 / 1024
+    lost = x.clone()
+    lost[:, :, 10:14, 20:24] = 1.0  # 16 of 1024 pixels wrong by 1.0: the same mean error
+    plain = TokenizerModule(**{**TINY, "board_reader": None})
+    hard = TokenizerModule(**{**TINY, "board_reader": None, "hard_weight": 1.0})
+    assert plain._recon(lost, x).item() == pytest.approx(plain._recon(spread, x).item())
+    # worst 2% = 20 pixels: 16 at 1.0 and 4 at 0 -> 0.8 on top of the mean 0.0156
+    assert hard._recon(lost, x).item() == pytest.approx(0.015625 + 0.8, rel=1e-5)
+    assert hard._recon(spread, x).item() == pytest.approx(2 * 16 / 1024, rel=1e-5)
+    with pytest.raises(ValueError, match="hard_fraction"):
+        TokenizerModule(**{**TINY, "board_reader": None, "hard_fraction": 0.0})
+
+
 def test_codebook_stats():
     usage, ppl = codebook_stats(torch.tensor([5, 5, 0, 0]))
     assert usage == 0.5 and ppl == pytest.approx(2.0)

@@ -36,6 +36,11 @@ model:
     num_res_blocks: 1
     norm_groups: 8
     recon_loss: l1
+    # session 11: + the mean L1 of each frame's worst 2% of pixels. With the plain mean the
+    # decoder painted the blocks over with the table (each covers ~0.4% of a frame), and no
+    # robot agent could see them (benchmarks/robot_probe.py; docs/BENCHMARKS.md, robot, session 11)
+    hard_weight: 1.0
+    hard_fraction: 0.02
     adv_weight: 0.0
     lr: 0.002
     weight_decay: 0.0

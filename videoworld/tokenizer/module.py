@@ -50,7 +50,10 @@ class TokenizerModule(L.LightningModule):
 
     Network: ``image_size``, ``grid``, ``levels``, ``channels``, ``channel_mult``,
     ``num_res_blocks``, ``norm_groups`` (see :class:`TokenizerConfig`). Loss: ``recon_loss``
-    (``l1`` or ``l2``), ``adv_weight`` (0 turns the GAN term off), ``adv_start_step``,
+    (``l1`` or ``l2``), plus ``hard_weight`` times the mean error of each frame's worst
+    ``hard_fraction`` of pixels (0 turns it off: small objects, such as the robot scene's
+    blocks, cover under 1% of a frame, and a plain mean lets the decoder paint them over with
+    the table), ``adv_weight`` (0 turns the GAN term off), ``adv_start_step``,
     ``disc_channels``, ``disc_layers``. Optimiser: AdamW ``lr``, ``weight_decay``, ``betas``,
     linear warm-up for ``warmup_steps`` then cosine decay to ``min_lr_ratio * lr`` at
     ``max_steps``. Logging: an image grid of ``num_images`` originals over their reconstructions
@@ -68,6 +71,8 @@ class TokenizerModule(L.LightningModule):
         num_res_blocks: int = 1,
         norm_groups: int = 8,
         recon_loss: Literal["l1", "l2"] = "l1",
+        hard_weight: float = 0.0,
+        hard_fraction: float = 0.02,
         adv_weight: float = 0.0,
         adv_start_step: int = 0,
         disc_channels: int = 32,
@@ -82,6 +87,11 @@ class TokenizerModule(L.LightningModule):
         board_reader: str | None = "videoworld.go.render:read_board",
     ) -> None:
         super().__init__()
+        if hard_weight < 0 or not 0.0 < hard_fraction <= 1.0:
+            raise ValueError(
+                f"need hard_weight >= 0 and 0 < hard_fraction <= 1, got {hard_weight}, "
+                f"{hard_fraction}"
+            )
         self.save_hyperparameters()
         self.cfg = TokenizerConfig(
             image_size=image_size, grid=grid, levels=list(levels), channels=channels,
@@ -120,9 +130,15 @@ class TokenizerModule(L.LightningModule):
 
     # -- training ------------------------------------------------------------------------------
     def _recon(self, rec: Tensor, x: Tensor) -> Tensor:
-        if self.hparams.recon_loss == "l1":
-            return F.l1_loss(rec.float(), x)
-        return F.mse_loss(rec.float(), x)
+        """Mean pixel loss, plus ``hard_weight`` x the mean over each frame's worst pixels."""
+        l1 = self.hparams.recon_loss == "l1"
+        loss = F.l1_loss(rec.float(), x) if l1 else F.mse_loss(rec.float(), x)
+        if self.hparams.hard_weight > 0:
+            err = (rec.float() - x).abs() if l1 else (rec.float() - x) ** 2
+            per_pixel = rearrange(err.mean(1), "n h w -> n (h w)")
+            k = max(1, round(self.hparams.hard_fraction * per_pixel.shape[1]))
+            loss = loss + self.hparams.hard_weight * per_pixel.topk(k, dim=1).values.mean()
+        return loss
 
     def _adaptive_weight(self, rec_loss: Tensor, gan_loss: Tensor) -> Tensor:
         last = self.net.decoder.last_layer
