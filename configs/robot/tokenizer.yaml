@@ -36,10 +36,12 @@ model:
     num_res_blocks: 1
     norm_groups: 8
     recon_loss: l1
-    # session 11: + the mean L1 of each frame's worst 2% of pixels. With the plain mean the
-    # decoder painted the blocks over with the table (each covers ~0.4% of a frame), and no
-    # robot agent could see them (benchmarks/robot_probe.py; docs/BENCHMARKS.md, robot, session 11)
-    hard_weight: 1.0
+    # session 11: with the plain mean L1 the decoder paints the blocks over with the table (each
+    # covers ~0.4% of a frame; benchmarks/robot_probe.py). hard_weight 1.0 (+ the mean L1 of each
+    # frame's worst 2% of pixels) draws them again (val PSNR 29.38 dB), but the oracle did worse
+    # on its ids: 37 of 144 rollouts against 57 of 144 (docs/BENCHMARKS.md, robot, session 11).
+    # So it stays off.
+    hard_weight: 0.0
     hard_fraction: 0.02
     adv_weight: 0.0
     lr: 0.002
