@@ -25,9 +25,7 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from sgfmill import common
-
-from videoworld.evaluate.players import own_eye
+from videoworld.evaluate.players import from_vertex, own_eye
 from videoworld.go.board import BLACK, WHITE, Board, other
 
 
@@ -55,7 +53,7 @@ def game_counts(game: dict, agent: str, plies: tuple[int, int] = (0, 10**6)) -> 
     board, c = Board(9, komi=7.5), Counter(games=1)
     for ply, vertex in enumerate(game["moves"]):
         colour = "b" if ply % 2 == 0 else "w"
-        move = None if vertex == "pass" else common.move_from_vertex(vertex.lower(), 9)
+        move = from_vertex(vertex)
         if colour == me and plies[0] <= ply < plies[1]:
             c["moves"] += 1
             if move is None:
