@@ -10,6 +10,7 @@ recorded ``scene_obs``: this is a diagnostic of the representation, not a stage,
 reads them.
 
     .venv/bin/python -m benchmarks.robot_probe --input tokens --tokenizer runs/robot/tokenizer/checkpoints/best.ckpt
+    .venv/bin/python -m benchmarks.robot_probe --input codes --tokenizer runs/robot/tokenizer/checkpoints/best.ckpt
     .venv/bin/python -m benchmarks.robot_probe --input pixels
 
 ``--png PATH`` (with ``--input tokens``) also writes six val frames over their reconstructions
@@ -53,11 +54,21 @@ def episode_frames(split_dir: Path, every: int) -> tuple[np.ndarray, np.ndarray]
 
 
 class TokenProbe(nn.Module):
-    """Id embedding on the token grid -> three 3x3 convolutions -> MLP."""
+    """Id embedding on the token grid -> three 3x3 convolutions -> MLP.
 
-    def __init__(self, vocab: int, grid: int, n_out: int, width: int = 128) -> None:
+    ``codes`` [vocab, D] (the FSQ implicit codebook) fixes the embedding to each id's quantised
+    latent vector, followed by a learned linear map: ids with near code values start near.
+    """
+
+    def __init__(
+        self, vocab: int, grid: int, n_out: int, width: int = 128, codes: torch.Tensor | None = None
+    ) -> None:
         super().__init__()
-        self.emb = nn.Embedding(vocab, 64)
+        if codes is None:
+            self.emb: nn.Module = nn.Embedding(vocab, 64)
+        else:
+            fixed = nn.Embedding.from_pretrained(codes.float(), freeze=True)
+            self.emb = nn.Sequential(fixed, nn.Linear(codes.shape[1], 64))
         layers, c = [], 64
         for _ in range(3):
             layers += [nn.Conv2d(c, width, 3, 1, 1), nn.GELU()]
@@ -106,7 +117,12 @@ def write_strip(path: Path, frames: np.ndarray, tok, ids: torch.Tensor, n: int =
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--input", choices=("tokens", "pixels"), default="tokens")
+    p.add_argument(
+        "--input",
+        choices=("tokens", "codes", "pixels"),
+        default="tokens",
+        help="tokens: a learned embedding per id; codes: each id's FSQ code vector; pixels",
+    )
     p.add_argument(
         "--tokenizer", type=Path, default=Path("runs/robot/tokenizer/checkpoints/best.ckpt")
     )
@@ -121,7 +137,7 @@ def main(argv: list[str] | None = None) -> dict:
     torch.manual_seed(args.seed)
     ft, yt = episode_frames(args.data / "episodes" / "train", args.every)
     fv, yv = episode_frames(args.data / "episodes" / "val", 2)
-    if args.input == "tokens":
+    if args.input in ("tokens", "codes"):
         from videoworld.tokenizer.module import TokenizerModule
 
         if not args.tokenizer.is_file():
@@ -135,7 +151,11 @@ def main(argv: list[str] | None = None) -> dict:
         xt, xv = encode(ft), encode(fv)
         if args.png is not None:
             write_strip(args.png, fv, tok, xv)
-        net: nn.Module = TokenProbe(tok.codebook_size, tok.cfg.grid, len(TARGETS))
+        codes = None
+        if args.input == "codes":  # [vocab, D]: every id through the FSQ implicit codebook
+            every = torch.arange(tok.codebook_size).view(-1, 1, 1)
+            codes = rearrange(tok.net.ids_to_latents(every), "v d 1 1 -> v d")
+        net: nn.Module = TokenProbe(tok.codebook_size, tok.cfg.grid, len(TARGETS), codes=codes)
     else:
         xt, xv = (rearrange(torch.from_numpy(f), "n h w c -> n c h w") for f in (ft, fv))
         net = PixelProbe(ft.shape[1], len(TARGETS))

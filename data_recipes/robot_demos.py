@@ -7,10 +7,12 @@ tasks from video. We cannot download CALVIN, so this recipe records our scripted
 
 - ``<out>/frames/<split>/``: one sample per clip, key ``e{episode:06d}_t{step:04d}``;
   ``frames.png`` holds the 1+H frames ``step, step+s, ..., step+H*s`` (s = frame stride) tiled
-  horizontally, ``meta.json`` the clip's H*s relative actions (CALVIN scaling), robot_obs and
+  horizontally, ``meta.json`` the clip's H*s relative actions (CALVIN scaling; executed, and
+  the expert's own as ``expert_actions``: they differ only under ``--perturb``), robot_obs and
   scene_obs of its frames, instruction, task, success, episode and step.
 - ``<out>/episodes/<split>/``: one sample per episode, key ``e{episode:06d}``; ``frames.png``
-  (all T+1 frames tiled), ``actions.npy`` [T, 7], ``robot_obs.npy`` [T+1, 15], ``scene_obs.npy``
+  (all T+1 frames tiled), ``actions.npy`` [T, 7], ``expert_actions.npy`` [T, 7],
+  ``robot_obs.npy`` [T+1, 15], ``scene_obs.npy``
   [T+1, 24], ``meta.json`` (task, instruction, success, ...): full histories for closed-loop work.
 
 Shard ``i`` of a split holds episodes ``i*E .. i*E+E-1`` (E = --episodes-per-shard); workers write
@@ -60,6 +62,9 @@ class RobotDemosConfig:
         val_instructions: phrasings used in the val split ("train" or "heldout").
         max_steps: episode limit (CALVIN: 360).
         give_up: stop an episode this many steps after the expert's plan ended without success.
+        perturb: per-step probability that a DART-style push of the executed action starts
+            (:class:`videoworld.envs.expert.Perturbation`; 0 = clean demonstrations). The
+            expert's own actions are kept beside the executed ones as ``expert_actions``.
         workers: worker processes.
     """
 
@@ -81,6 +86,7 @@ class RobotDemosConfig:
     val_instructions: str = "train"
     max_steps: int = 360
     give_up: int = 30
+    perturb: float = 0.0
     workers: int = 2
 
     def params(self) -> dict:
@@ -89,6 +95,8 @@ class RobotDemosConfig:
         for k in ("out", "workers", "train_episodes", "val_episodes"):
             d.pop(k)
         d["tasks"] = list(d["tasks"])
+        if d["perturb"] == 0.0:  # clean data: the manifests of before the option still match
+            d.pop("perturb")
         return d
 
 
@@ -121,7 +129,9 @@ def record_episode(cfg: RobotDemosConfig, episode: int, split: str) -> dict:
     env = _env(cfg)
     env.instruction_split = cfg.val_instructions if split == "val" else "train"
     seed = cfg.seed * 1_000_003 + episode
-    rec = {"static": [], "gripper": [], "actions": [], "robot_obs": [], "scene_obs": []}
+    rec = {
+        k: [] for k in ("static", "gripper", "actions", "expert_actions", "robot_obs", "scene_obs")
+    }
 
     def keep(obs, action=None, info=None):
         rec["static"].append(obs["rgb_static"])
@@ -131,6 +141,7 @@ def record_episode(cfg: RobotDemosConfig, episode: int, split: str) -> dict:
         rec["scene_obs"].append(obs["scene_obs"])
         if action is not None:
             rec["actions"].append(action)
+            rec["expert_actions"].append(info["expert_action"])
 
     result = run_expert_episode(
         env,
@@ -139,6 +150,7 @@ def record_episode(cfg: RobotDemosConfig, episode: int, split: str) -> dict:
         on_reset=lambda o, i: keep(o),
         on_step=keep,
         give_up=cfg.give_up,
+        perturb=cfg.perturb,
     )
     return {
         "episode": episode,
@@ -152,6 +164,7 @@ def record_episode(cfg: RobotDemosConfig, episode: int, split: str) -> dict:
         "static": np.stack(rec["static"]),
         "gripper": np.stack(rec["gripper"]) if rec["gripper"] else None,
         "actions": np.stack(rec["actions"]).astype(np.float32),
+        "expert_actions": np.stack(rec["expert_actions"]).astype(np.float32),
         "robot_obs": np.stack(rec["robot_obs"]).astype(np.float32),
         "scene_obs": np.stack(rec["scene_obs"]).astype(np.float32),
     }
@@ -259,6 +272,7 @@ def generate(cfg: RobotDemosConfig, progress: bool = True) -> dict:
         ep_shapes = {
             "frames.png": [s, "(T+1)*S", 3],
             "actions.npy": ["T", 7],
+            "expert_actions.npy": ["T", 7],
             "robot_obs.npy": ["T+1", 15],
             "scene_obs.npy": ["T+1", 24],
         }
@@ -274,6 +288,7 @@ def generate(cfg: RobotDemosConfig, progress: bool = True) -> dict:
             dtypes={
                 "frames.png": "uint8",
                 "actions.npy": "float32",
+                "expert_actions.npy": "float32",
                 "robot_obs.npy": "float32",
                 "scene_obs.npy": "float32",
             },
@@ -326,6 +341,7 @@ def build_parser() -> argparse.ArgumentParser:
             default=getattr(d, name),
             help=f"{_field_help(name)} (default {getattr(d, name)})",
         )
+    ap.add_argument("--perturb", type=float, default=d.perturb, help=_field_help("perturb"))
     ap.add_argument("--gripper-camera", action="store_true", help="also record the gripper camera")
     ap.add_argument("--keep-failures", action="store_true", help="keep failed expert episodes")
     ap.add_argument("--val-instructions", choices=("train", "heldout"), default=d.val_instructions)

@@ -1,7 +1,8 @@
 """Sample layout of the robot datasets (see "Robot data" in docs/ARCHITECTURE.md).
 
 An episode record (from :func:`data_recipes.robot_demos.record_episode`) holds the static frames
-``[T+1, S, S, 3]`` (optionally gripper frames), the T relative actions (CALVIN scaling) and the
+``[T+1, S, S, 3]`` (optionally gripper frames), the T relative actions (CALVIN scaling) executed,
+the expert's own T actions (they differ where the recipe's ``perturb`` pushed the arm) and the
 T+1 ``robot_obs`` / ``scene_obs``. :func:`clip_samples` cuts it into the 1+H-frame clips of the
 frames contract, :func:`episode_sample` keeps it whole; :func:`untile` inverts the horizontal
 tiling of ``frames.png``.
@@ -46,7 +47,8 @@ def clip_samples(ep: dict, H: int = 9, frame_stride: int = 1, clip_every: int = 
             "H": H,
             "frame_stride": frame_stride,
             "frame_steps": idx,
-            "actions": _rounded(ep["actions"][t : t + span]),
+            "actions": _rounded(ep["actions"][t : t + span]),  # executed (the frames follow them)
+            "expert_actions": _rounded(ep["expert_actions"][t : t + span]),  # the expert's own
             "robot_obs": _rounded(ep["robot_obs"][idx]),
             "scene_obs": _rounded(ep["scene_obs"][idx]),
         }
@@ -66,6 +68,7 @@ def episode_sample(ep: dict) -> dict:
         "__key__": f"e{ep['episode']:06d}",
         "frames.png": tile(ep["static"]),
         "actions.npy": ep["actions"],
+        "expert_actions.npy": ep["expert_actions"],
         "robot_obs.npy": ep["robot_obs"],
         "scene_obs.npy": ep["scene_obs"],
         "meta.json": episode_meta(ep),

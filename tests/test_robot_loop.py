@@ -14,6 +14,7 @@ from itertools import islice
 from pathlib import Path
 
 import pytest
+import yaml
 
 from videoworld.ar.robot_data import ARRobotData, OracleRobotData, _windows, windows_in
 from videoworld.evaluate.robot_module import summarise
@@ -137,6 +138,39 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
     assert w["actions"].shape == (2, 2, 7)
     for k in range(2):
         torch.testing.assert_close(w["actions"][k], torch.tensor(metas[k]["actions"][:2]))
+    # action_space target: xyz are the controller's targets after each action, rebuilt from the
+    # episode's reset state and actions; Euler and gripper stay the relative ones
+    from videoworld.envs.tabletop import commanded_targets, target_to_unit
+
+    (w,) = islice(
+        OracleRobotData(data_dir=data, steps=2, chunk=2, action_space="target").dataset(
+            "train", False
+        ),
+        1,
+    )
+    ep = {
+        m: first_members(data / "episodes" / "train", m, 1)[0]
+        for m in ("robot_obs.npy", "actions.npy")
+    }
+    want = target_to_unit(commanded_targets(ep["robot_obs.npy"], ep["actions.npy"]))
+    for k in range(2):  # the window starts at t = 0: step k's chunk is the targets after k, k+1
+        torch.testing.assert_close(
+            w["actions"][k, :, :3], torch.tensor(want[k + 1 : k + 3]).float()
+        )
+        torch.testing.assert_close(
+            w["actions"][k, :, 3:], torch.tensor(metas[k]["actions"][:2])[:, 3:]
+        )
+    assert w["action_space"] == "target"
+    with pytest.raises(ValueError, match="set data.init_args.action_space"):
+        from videoworld.ar.oracle import OracleModule
+
+        init = yaml.safe_load((SMOKE / "ar_oracle.yaml").read_text())["model"]["init_args"]
+        batch = {
+            k: [v] if k in ("instruction", "action_space") else v[None]
+            for k, v in w.items()
+            if not k.startswith("__")
+        }
+        OracleModule(**{**init, "chunk": 2, "action_space": "relative"}).loss(batch)
     with pytest.raises(ValueError, match="use chunk <= H"):
         next(iter(OracleRobotData(data_dir=data, steps=2, chunk=3).dataset("train", False)))
     # proprioception: the robot state recorded with each step's first frame
@@ -175,7 +209,6 @@ def test_temporal_ensemble_weighs_the_chunks_that_cover_now():
 
 def test_oracle_chunk_shapes_and_a_mismatched_batch():
     import torch
-    import yaml
 
     from videoworld.ar.oracle import OracleModule
 
@@ -273,3 +306,60 @@ def test_append_step_repeats_finished_envs_and_keeps_the_last_steps():
     assert h.tolist() == [[[1.0], [1.0]], [[0.0], [0.0]], [[2.0], [5.0]]]  # finished: repeated
     h = append_step(h, torch.tensor([[7.0]]), [2], envs=3, keep=2)
     assert h[2].tolist() == [[5.0], [7.0]] and h.shape == (3, 2, 1)  # only the last 2 kept
+
+
+def test_target_oracle_steps_towards_its_target_at_most_2_cm():
+    """A ``target`` oracle's xyz (TCP targets) become the env's relative step towards them."""
+    import numpy as np
+
+    from videoworld.envs.tabletop import TabletopEnv, target_to_unit
+    from videoworld.evaluate.robot_agent import OracleAgent
+
+    env = TabletopEnv(task="open_drawer", cameras=())
+    env.reset(seed=0)
+    start = env.target_pos.copy()
+    goal = target_to_unit(start + np.array([0.005, -0.05, 0.0]))[None]
+    step = OracleAgent.towards([env], goal)
+    np.testing.assert_allclose(step, [[0.25, -1.0, 0.0]], atol=1e-9)
+    env.step(np.concatenate([step[0], [0, 0, 0, 1]]).astype(np.float32))
+    np.testing.assert_allclose(env.target_pos - start, [0.005, -0.02, 0.0], atol=1e-6)
+    env.close()
+
+
+def test_oracle_code_embedding_adds_the_fsq_vectors_of_frame_ids_only():
+    """``code_levels``: frame positions get a linear map of their id's FSQ code vector (the
+    tokenizer's implicit codebook); with that map at zero the oracle is the plain one."""
+    import torch
+    from vector_quantize_pytorch import FSQ
+
+    from videoworld.ar.oracle import OracleModule
+    from videoworld.ar.vocab import FRAME
+
+    init = yaml.safe_load((SMOKE / "ar_oracle.yaml").read_text())["model"]["init_args"]
+    init = {**init, "chunk": 2, "proprio": False}
+    torch.manual_seed(0)
+    coded = OracleModule(**init, code_levels=[8, 5, 5, 5]).eval()
+    plain = OracleModule(**init).eval()
+    plain.load_state_dict(coded.state_dict(), strict=False)
+    torch.testing.assert_close(
+        coded.code_table, FSQ(levels=[8, 5, 5, 5]).indices_to_codes(torch.arange(1000))
+    )
+    tokens = torch.randint(0, 1000, (3, 2, 4, 4))
+    instr = ["open the drawer"] * 3
+    with torch.no_grad():
+        torch.nn.init.zeros_(coded.code_proj.weight)
+        torch.nn.init.zeros_(coded.code_proj.bias)
+        torch.testing.assert_close(coded(tokens, instr), plain(tokens, instr))
+        coded.code_proj.bias.fill_(1.0)  # the added input is then 1 at frame positions, else 0
+        seen = {}
+        coded.net.register_forward_pre_hook(
+            lambda mod, args, kwargs: seen.update(ids=args[0], extra=kwargs["extra"]),
+            with_kwargs=True,
+        )
+        assert not torch.allclose(coded(tokens, instr), plain(tokens, instr))
+        lo, hi = coded.vocab.range(FRAME)
+        frame = (seen["ids"] >= lo) & (seen["ids"] < hi)
+        assert frame.sum() == 3 * 2 * 16  # every frame token of the 2 steps, nothing else
+        torch.testing.assert_close(seen["extra"], frame[..., None].float().expand_as(seen["extra"]))
+    with pytest.raises(ValueError, match="use the tokenizer's levels"):
+        OracleModule(**init, code_levels=[8, 8])

@@ -63,7 +63,11 @@ def test_recipe_writes_clips_and_episodes(tmp_path):
             clip["frames.png"][:, :16], ep["frames.png"][:, 16 * s : 16 * (s + 1)]
         )
         np.testing.assert_allclose(meta["actions"], ep["actions.npy"][s : s + 6], atol=1e-5)
+        # clean demonstrations: the expert's own actions are the executed ones
+        np.testing.assert_array_equal(ep["expert_actions.npy"], ep["actions.npy"])
+        np.testing.assert_allclose(meta["expert_actions"], meta["actions"], atol=0)
     assert read_manifest(tmp_path / "frames" / "val")["num_shards"] == 1
+    assert "perturb" not in read_manifest(tmp_path / "frames" / "val")["params"]  # as before it
     # a second run finds everything complete
     assert generate(cfg, progress=False)["shards_written"] == 0
 

@@ -54,6 +54,7 @@ model:
     proprio: false        # the robot state too (see above: worse with its history, equal without)
     proprio_history: true # with proprio: every step's state (false: the current step's only)
     ensemble_decay: 0.01
+    action_space: relative  # 'target' (CALVIN's absolute xyz) did worse: 6.9% against 36.1% (BENCHMARKS, session 12)
 data:
   class_path: videoworld.ar.robot_data.OracleRobotData
   init_args:
@@ -64,3 +65,4 @@ data:
     steps: 3
     chunk: 8
     proprio: false
+    action_space: relative

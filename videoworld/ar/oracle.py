@@ -5,7 +5,9 @@ sequence of K steps ``<instr> <im_start> [frame tokens] <im_end>`` (the layout o
 :class:`~videoworld.ar.vocab.RobotLayout` with ``predict: video``, i.e. without codes), but the
 training signal is the expert's action: a linear head on the hidden state at each step's
 ``<im_end>`` regresses the 7-D relative action of that step (MSE on xyz/Euler, binary
-cross-entropy on the gripper, as the robot IDM). With ``chunk`` > 1 it regresses the next
+cross-entropy on the gripper, as the robot IDM); with ``action_space: target`` the xyz outputs
+are instead the controller's TCP target after the step (CALVIN's absolute ``actions``), which the
+closed loop steps towards at most 2 cm at a time. With ``chunk`` > 1 it regresses the next
 ``chunk`` actions from each step (action chunking, Zhao et al., 2023, "ACT"), and the closed loop
 executes the temporal ensemble of the chunks that cover the current step
 (:class:`~videoworld.evaluate.robot_agent.OracleAgent`). With ``proprio`` each step's
@@ -22,6 +24,7 @@ for its small IDM subset, is compared against. Same config sizes and step budget
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
 
@@ -33,7 +36,7 @@ from torch import nn
 
 from videoworld.ar.config import LayoutConfig, OptimConfig, as_dataclass, check_history
 from videoworld.ar.model import Transformer, TransformerConfig
-from videoworld.ar.vocab import IM_END, INSTR, RobotLayout, Vocab, WordVocab
+from videoworld.ar.vocab import FRAME, IM_END, INSTR, RobotLayout, Vocab, WordVocab
 from videoworld.envs.proprio import PROPRIO_DIM, ROBOT_OBS_DIM, proprio_features
 
 ACTION_DIM, GRIPPER = 7, 6
@@ -67,6 +70,14 @@ class OracleModule(L.LightningModule):
         proprio: each step's ``<im_end>`` also reads the robot state (``robot_obs``).
         proprio_history: with ``proprio``, the state of every step of the history (``True``)
             or of the last step only (``False``; the earlier steps see frames only).
+        action_space: what the xyz outputs are: ``relative`` (CALVIN's ``rel_actions``, steps of
+            at most 2 cm) or ``target`` (the controller's TCP target after the step, CALVIN's
+            absolute ``actions``, in the units of
+            :func:`~videoworld.envs.tabletop.target_to_unit`; the closed loop steps towards it at
+            most 2 cm at a time). Euler and gripper stay relative.
+        code_levels: the tokenizer's FSQ levels: each frame token's input embedding also gets a
+            learned linear map of its id's FSQ code vector (the implicit codebook), so that ids
+            with near code values start near (``None``: the embedding per id only).
         ensemble_decay: the closed loop averages the predictions for the current step made by
             the last ``chunk`` calls, the j-th oldest weighted by ``exp(-ensemble_decay * j)``
             (ACT's ``m``: 0 = a plain mean; large = the oldest chunk only).
@@ -82,6 +93,8 @@ class OracleModule(L.LightningModule):
         ensemble_decay: float = 0.01,
         proprio: bool = False,
         proprio_history: bool = True,
+        action_space: str = "relative",
+        code_levels: list[int] | None = None,
     ) -> None:
         super().__init__()
         model, layout = as_dataclass(TransformerConfig, model), as_dataclass(LayoutConfig, layout)
@@ -109,9 +122,26 @@ class OracleModule(L.LightningModule):
         self.net = Transformer(model, self.vocab.size, len(self.words), INSTR)
         if chunk < 1:
             raise ValueError(f"chunk must be >= 1 (actions per step), got {chunk}")
+        if action_space not in ("relative", "target"):
+            raise ValueError(
+                f"action_space {action_space!r} is not known: use 'relative' or 'target'"
+            )
         self.chunk = chunk
         self.action_head = nn.Linear(model.d_model, chunk * ACTION_DIM)
         self.proprio = nn.Linear(PROPRIO_DIM, model.d_model) if proprio else None
+        self.code_proj = None
+        if code_levels is not None:  # each frame id's FSQ code vector, a fixed table [V, D]
+            from vector_quantize_pytorch import FSQ
+
+            if math.prod(code_levels) != layout.frame_vocab:
+                raise ValueError(
+                    f"code_levels {code_levels} make {math.prod(code_levels)} ids, "
+                    f"layout.frame_vocab is {layout.frame_vocab}: use the tokenizer's levels (its "
+                    f"config's model.init_args.levels)"
+                )
+            table = FSQ(levels=list(code_levels)).indices_to_codes(torch.arange(layout.frame_vocab))
+            self.register_buffer("code_table", table.float(), persistent=False)
+            self.code_proj = nn.Linear(len(code_levels), model.d_model)
         # the <im_end> position of every step: its hidden state has seen the step's whole frame
         self.register_buffer(
             "act_pos",
@@ -145,6 +175,12 @@ class OracleModule(L.LightningModule):
                 extra[:, pos] = state
             else:  # the current state only: no previous states to copy actions from
                 extra[:, pos[-1]] = state[:, -1]
+        if self.code_proj is not None:
+            lo, hi = self.vocab.range(FRAME)
+            frame = (ids >= lo) & (ids < hi)
+            vec = self.code_table[(ids - lo).clamp(0, hi - lo - 1)]
+            codes = self.code_proj(vec) * frame[..., None]
+            extra = codes if extra is None else extra + codes
         hidden = self.net(ids, words=words, extra=extra)
         out = self.action_head(hidden[:, pos].float())
         return rearrange(out, "b k (c a) -> b k c a", c=self.chunk)
@@ -154,20 +190,28 @@ class OracleModule(L.LightningModule):
         self, tokens: torch.Tensor, instruction: list[str], robot_obs: torch.Tensor | None = None
     ) -> torch.Tensor:
         """History ``tokens`` [B, k, h, w] (and ``robot_obs`` [B, k, 15] with ``proprio``) ->
-        the raw chunk of its last step [B, chunk, 7] (xyz/Euler clamped to [-1, 1], the gripper
-        still a logit)."""
+        the raw chunk of its last step [B, chunk, 7] (relative xyz/Euler clamped to [-1, 1],
+        target xyz as regressed, the gripper still a logit)."""
         was = self.training
         self.eval()
         out = self(tokens, instruction, robot_obs)[:, -1].clone()
         self.train(was)
-        out[..., :GRIPPER] = out[..., :GRIPPER].clamp(-1, 1)
+        rel = 3 if self.hparams.action_space == "target" else 0  # target xyz is not clamped
+        out[..., rel:GRIPPER] = out[..., rel:GRIPPER].clamp(-1, 1)
         return out
 
     @torch.no_grad()
     def predict_action(
         self, tokens: torch.Tensor, instruction: list[str], robot_obs: torch.Tensor | None = None
     ) -> torch.Tensor:
-        """History ``tokens`` [B, k, h, w] -> the action of its last step [B, 7] (gripper +-1)."""
+        """History ``tokens`` [B, k, h, w] -> the relative action of its last step [B, 7]
+        (gripper +-1). A ``target`` oracle's xyz needs the env's current target to become an
+        action (``videoworld.evaluate.robot_agent.OracleAgent.towards``)."""
+        if self.hparams.action_space != "relative":
+            raise ValueError(
+                "predict_action gives relative actions; this oracle regresses TCP targets "
+                "(action_space: target): use predict_chunk and OracleAgent.towards"
+            )
         return to_action(self.predict_chunk(tokens, instruction, robot_obs)[:, 0])
 
     def loss(self, batch: dict) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
@@ -175,6 +219,13 @@ class OracleModule(L.LightningModule):
             raise ValueError(
                 f"frame token id {int(batch['tokens'].max())} >= layout.frame_vocab "
                 f"{self.cfg.frame_vocab}: set layout.frame_vocab to the tokenizer's codebook_size"
+            )
+        space = batch.get("action_space", ["relative"])[0]
+        if space != self.hparams.action_space:
+            raise ValueError(
+                f"the batch's actions are in action_space {space!r}, the oracle regresses "
+                f"{self.hparams.action_space!r}: set data.init_args.action_space to "
+                f"model.init_args.action_space"
             )
         out = self(batch["tokens"], batch["instruction"], batch.get("robot_obs"))
         target = batch["actions"].float()

@@ -105,6 +105,25 @@ def read_instructions(episodes_dir: Path) -> dict[int, str]:
     return out
 
 
+def read_targets(episodes_dir: Path) -> dict[int, np.ndarray]:
+    """Episode id -> the controller's TCP targets [T+1, 3] (:func:`commanded_targets` of its
+    ``robot_obs.npy`` and ``actions.npy``): labels of the oracle's ``action_space: target``."""
+    from videoworld.data.shards import decode_member
+    from videoworld.envs.tabletop import commanded_targets
+
+    out: dict[int, np.ndarray] = {}
+    wanted = ("actions.npy", "robot_obs.npy")
+    for shard in list_shards(episodes_dir):
+        for s in tarfile_samples([{"url": str(shard)}], select_files=lambda f: f.endswith(wanted)):
+            obs, acts = (decode_member(m, s[m]) for m in ("robot_obs.npy", "actions.npy"))
+            out[episode_of(s["__key__"] + "_t0")] = commanded_targets(obs, acts)
+    if not out:
+        raise FileNotFoundError(
+            f"no episode shards in {episodes_dir}: run 'make data DOMAIN=robot'"
+        )
+    return out
+
+
 class ARRobotData(ShardDataModule):
     """K-step robot histories for the AR transformer (label-free; see the module docstring).
 
@@ -207,10 +226,16 @@ class ARRobotData(ShardDataModule):
             stages.append(
                 wds.shuffle(self.hparams.shuffle_buffer, rng=random.Random(self.hparams.seed))
             )
-        stages.append(wds.map(partial(self._decode_window, instructions=self.instructions(split))))
+        stages.append(
+            wds.map(
+                partial(self._decode_window, instructions=self.instructions(split), split=split)
+            )
+        )
         return wds.DataPipeline(*stages)
 
-    def _decode_window(self, window: dict, instructions: dict[int, str]) -> dict[str, Any]:
+    def _decode_window(
+        self, window: dict, instructions: dict[int, str], split: str
+    ) -> dict[str, Any]:
         members = wanted_all(self.sources)
         parts = [_decode_members(p, members) for p in window["parts"]]
         tokens = np.stack([p["tokens.npy"][0] for p in parts]).astype(np.int64)
@@ -221,13 +246,28 @@ class ARRobotData(ShardDataModule):
             )
         if self.with_actions:
             c = self.chunk
-            acts = [np.asarray(p["meta.json"]["actions"][:c], np.float32) for p in parts]
+            # the expert's own actions (the executed ones differ where the recipe's perturb
+            # pushed the arm; data from before that option has the executed ones only)
+            acts = [
+                np.asarray(
+                    p["meta.json"].get("expert_actions", p["meta.json"]["actions"])[:c], np.float32
+                )
+                for p in parts
+            ]
             if any(len(a) < c for a in acts):
                 raise ValueError(
                     f"chunk {c} needs {c} actions per clip; the clips of {window['__key__']} hold "
                     f"{min(len(a) for a in acts)} (their H): use chunk <= H"
                 )
+            if self.action_space == "target":  # xyz: the targets after each action
+                from videoworld.envs.tabletop import target_to_unit
+
+                ep_targets = self.targets(split)[episode_of(window["__key__"])]
+                for a, p in zip(acts, parts):
+                    t = step_of(p["__key__"])
+                    a[:, :3] = target_to_unit(ep_targets[t + 1 : t + 1 + c])
             out["actions"] = torch.from_numpy(np.stack(acts) if c > 1 else np.stack(acts)[:, 0])
+            out["action_space"] = self.action_space
             if self.proprio:
                 out["robot_obs"] = torch.from_numpy(
                     np.stack(
@@ -246,18 +286,40 @@ class ARRobotData(ShardDataModule):
         return out
 
 
+ACTION_SPACES = ("relative", "target")
+
+
 class OracleRobotData(ARRobotData):
-    """:class:`ARRobotData` plus each step's action (``meta.json`` ``actions[0]``): the data of the
-    action-supervised oracle baseline (Table 2), which may read labels on every episode."""
+    """:class:`ARRobotData` plus each step's action: the expert's own (``meta.json``
+    ``expert_actions``, or ``actions`` in data made before the recipe recorded both; they differ
+    only where the recipe's ``perturb`` pushed the arm). The data of the action-supervised
+    oracle baseline (Table 2), which may read labels on every episode."""
 
     label_free: ClassVar[bool] = False
     with_actions: ClassVar[bool] = True
 
-    def __init__(self, chunk: int = 1, proprio: bool = False, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        chunk: int = 1,
+        proprio: bool = False,
+        action_space: str = "relative",
+        **kwargs: Any,
+    ) -> None:
         """``chunk``: actions per step, ``[K, chunk, 7]`` (``chunk`` > 1, for the oracle's action
         chunking; the clips' next H actions bound it), else ``[K, 7]``. ``proprio``: also
-        ``robot_obs`` float32 [K, 15], the robot state at each step's frame."""
+        ``robot_obs`` float32 [K, 15], the robot state at each step's frame. ``action_space``:
+        ``relative`` (CALVIN's ``rel_actions``) or ``target``: xyz is the controller's TCP target
+        after the action (CALVIN's absolute ``actions``), in 5 cm units from the start pose
+        (:func:`~videoworld.envs.tabletop.target_to_unit`); Euler and gripper stay relative."""
         super().__init__(ldm="none", **kwargs)  # tokens and actions; the oracle reads no codes
         if chunk < 1:
             raise ValueError(f"chunk must be >= 1, got {chunk}")
-        self.chunk, self.proprio = chunk, proprio
+        if action_space not in ACTION_SPACES:
+            raise ValueError(f"action_space {action_space!r} is not known: use {ACTION_SPACES}")
+        self.chunk, self.proprio, self.action_space = chunk, proprio, action_space
+        self._targets: dict[str, dict[int, np.ndarray]] = {}
+
+    def targets(self, split: str) -> dict[int, np.ndarray]:
+        if split not in self._targets:
+            self._targets[split] = read_targets(self.data_dir / "episodes" / split)
+        return self._targets[split]

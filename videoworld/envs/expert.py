@@ -221,6 +221,39 @@ def _family(task: str) -> str:
     return "lightbulb" if task.endswith("_lightbulb") else "led"
 
 
+class Perturbation:
+    """DART-style disturbances of the expert's execution (Laskey et al., 2017, "DART: Noise
+    Injection for Robust Imitation Learning"): a cloned policy drifts off the expert's path, and
+    clean demonstrations never show how to come back. Each step, with probability ``rate`` (when
+    none is running), a push starts: for ``steps`` (uniform in the range) control steps the
+    executed xyz is a fixed random direction of length ``size`` (relative units, 1 = 2 cm)
+    instead of the expert's. The expert keeps planning from the env's target, so it steers back
+    once the push ends; its own action at every step is the label a cloned policy learns.
+    """
+
+    def __init__(
+        self, rate: float, seed: int, steps: tuple[int, int] = (3, 8), size: float = 1.0
+    ) -> None:
+        if not 0.0 <= rate <= 1.0:
+            raise ValueError(f"perturbation rate must be a probability in [0, 1], got {rate}")
+        self.rate, self.steps, self.size = rate, steps, size
+        self.rng = np.random.default_rng(seed)
+        self.left, self.push = 0, np.zeros(3)
+
+    def __call__(self, action: np.ndarray) -> np.ndarray:
+        """The expert's relative action -> the executed one."""
+        if self.left == 0 and self.rate > 0 and self.rng.random() < self.rate:
+            d = self.rng.normal(size=3)
+            self.push = self.size * d / np.linalg.norm(d)
+            self.left = int(self.rng.integers(self.steps[0], self.steps[1] + 1))
+        if self.left == 0:
+            return action
+        self.left -= 1
+        out = np.array(action, dtype=np.float32, copy=True)
+        out[:3] = self.push
+        return out
+
+
 def run_expert_episode(
     env,
     seed: int,
@@ -229,26 +262,34 @@ def run_expert_episode(
     on_reset=None,
     on_step=None,
     give_up: int | None = None,
+    perturb: float = 0.0,
 ) -> dict:
     """Reset ``env`` with ``seed``, roll the expert out until success or truncation.
 
     ``on_reset(obs, info)`` is called after the reset and ``on_step(obs, action, info)`` after
-    every step (e.g. to record frames). With ``give_up``, the episode also stops (as a failure)
-    that many steps after the expert finished its plan without success, which saves rendering
-    hopeless episodes. Returns ``{"success", "steps", "task", "instruction"}``.
+    every step (e.g. to record frames), with the executed action; ``info["expert_action"]`` is
+    the expert's own (they differ only during a :class:`Perturbation`, of rate ``perturb``,
+    relative actions only). With ``give_up``, the episode also stops (as a failure) that many
+    steps after the expert finished its plan without success, which saves rendering hopeless
+    episodes. Returns ``{"success", "steps", "task", "instruction"}``.
     """
     obs, info = env.reset(seed=seed, options=options)
     if on_reset is not None:
         on_reset(obs, info)
     expert = ScriptedExpert(env, seed if expert_seed is None else expert_seed)
     expert.reset()
+    if perturb > 0 and env.unwrapped.action_mode != "relative":
+        raise ValueError("perturb needs the env's relative actions (action_mode='relative')")
+    disturb = Perturbation(perturb, seed + 7_777_777)
     steps, success = 0, False
     while True:
         action = expert.act()
-        obs, _, terminated, truncated, info = env.step(action)
+        executed = disturb(action)
+        obs, _, terminated, truncated, info = env.step(executed)
+        info["expert_action"] = action
         steps += 1
         if on_step is not None:
-            on_step(obs, action, info)
+            on_step(obs, executed, info)
         done_for = steps - expert.finished_at if expert.finished_at is not None else -1
         if terminated or truncated or (give_up is not None and done_for >= give_up):
             success = bool(info["success"])

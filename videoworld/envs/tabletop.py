@@ -50,6 +50,32 @@ def relative_to_delta(action: np.ndarray) -> tuple[np.ndarray, np.ndarray, float
     return a[:3] * MAX_POS_STEP, a[3:6] * MAX_ROT_STEP, 1.0 if a[6] >= 0 else -1.0
 
 
+def commanded_targets(robot_obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """The TCP target positions the controller held over an episode [T+1, 3] (metres): the
+    reset's TCP (``robot_obs[0, :3]``; ``reset`` sets the target there), then each relative
+    action's step, clipped to the workspace as :meth:`TabletopEnv.step` does. Row t+1 is the
+    target after action t: CALVIN's absolute action for step t."""
+    out = [np.asarray(robot_obs[0, :3], np.float64)]
+    for a in actions:
+        out.append(np.clip(out[-1] + relative_to_delta(a)[0], WORKSPACE_LOW, WORKSPACE_HIGH))
+    return np.stack(out)
+
+
+TARGET_UNIT = 0.05  # metres per unit of the oracle's target outputs (1 cm = 0.2)
+
+
+def target_to_unit(pos):
+    """TCP positions (metres) -> model units: the offset from ``START_TCP`` in 5 cm units (the
+    workspace spans about -10..11 units in x; 1 cm weighs 0.04 in a mean squared error, about a
+    relative action's error of 0.2)."""
+    return (np.asarray(pos, np.float64) - START_TCP) / TARGET_UNIT
+
+
+def unit_to_target(unit):
+    """Inverse of :func:`target_to_unit`."""
+    return np.asarray(unit, np.float64) * TARGET_UNIT + START_TCP
+
+
 def delta_to_relative(dpos, deuler, gripper: float) -> np.ndarray:
     """CALVIN's scaling: clip dxyz to +-2 cm (x50) and dEuler to +-0.05 rad (x20)."""
     pos = np.clip(np.asarray(dpos) / MAX_POS_STEP, -1, 1)

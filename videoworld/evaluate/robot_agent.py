@@ -212,7 +212,8 @@ class OracleAgent(HistoryAgent):
     weighted mean of the predictions made for this step by the last ``chunk`` calls (ACT's
     temporal ensemble, the oldest weighted most for ``ensemble_decay`` > 0). An oracle trained
     with ``proprio`` also reads each env's ``robot_obs`` (the robot's own state, as CALVIN's
-    policies do, and as an IDM with ``proprio`` does for VideoWorld and video-only)."""
+    policies do, and as an IDM with ``proprio`` does for VideoWorld and video-only). An oracle
+    with ``action_space: target`` predicts TCP targets, and the agent steps towards them."""
 
     def __init__(self, oracle, tokenizer, name: str = "oracle") -> None:
         super().__init__(tokenizer, oracle.cfg.steps)
@@ -235,7 +236,22 @@ class OracleAgent(HistoryAgent):
         for row, i in enumerate(active):
             self.past[i] = (self.past[i] + [chunks[row]])[-self.chunk :]
             out.append(temporal_ensemble(self.past[i], self.decay))
-        return to_action(torch.stack(out)).numpy()
+        raw = torch.stack(out)
+        actions = to_action(raw).numpy()
+        if self.oracle.hparams.get("action_space", "relative") == "target":
+            actions[:, :3] = self.towards([self.envs[i] for i in active], raw[:, :3].numpy())
+        return actions
+
+    @staticmethod
+    def towards(envs: Sequence, unit_targets: np.ndarray) -> np.ndarray:
+        """Predicted TCP targets [b, 3] (units of :func:`~videoworld.envs.tabletop.target_to_unit`)
+        -> CALVIN relative xyz [b, 3]: the step from each env's current target towards them, at
+        most 2 cm (the subtraction CALVIN's absolute-action controller does, with the relative
+        step's cap)."""
+        from videoworld.envs.tabletop import MAX_POS_STEP, unit_to_target
+
+        now = np.stack([env.unwrapped.target_pos for env in envs])
+        return np.clip((unit_to_target(unit_targets) - now) / MAX_POS_STEP, -1, 1)
 
 
 def temporal_ensemble(chunks: Sequence[torch.Tensor], decay: float) -> torch.Tensor:
