@@ -363,3 +363,32 @@ def test_oracle_code_embedding_adds_the_fsq_vectors_of_frame_ids_only():
         torch.testing.assert_close(seen["extra"], frame[..., None].float().expand_as(seen["extra"]))
     with pytest.raises(ValueError, match="use the tokenizer's levels"):
         OracleModule(**init, code_levels=[8, 8])
+
+
+def test_oracle_data_reads_the_experts_actions_where_a_push_changed_the_executed_ones(tmp_path):
+    """Under the recipe's ``perturb`` the clips hold the executed ``actions`` and the expert's
+    ``expert_actions``; the oracle's labels are the expert's (the executed ones without them)."""
+    import io
+
+    import numpy as np
+
+    def part(t: int, meta: dict) -> dict:
+        buf = io.BytesIO()
+        np.save(buf, np.zeros((1, 4, 4), np.int64))
+        return {
+            "__key__": f"e000000_t{t:04d}",
+            "__shard__": "shard-000000.tar",
+            "__index__": t,
+            "tokens.npy": buf.getvalue(),
+            "meta.json": json.dumps(meta).encode(),
+        }
+
+    executed, expert = [[1.0] * 6 + [1.0]] * 2, [[-0.5] * 6 + [1.0]] * 2
+    data = OracleRobotData(data_dir=tmp_path, steps=2, chunk=2)
+    window = {"__key__": "e000000_t0000", "__shard__": "s", "__index__": 0}
+    pushed = [part(t, {"actions": executed, "expert_actions": expert}) for t in (0, 1)]
+    out = data._decode_window({**window, "parts": pushed}, {0: "press the button"}, "train")
+    assert out["actions"].tolist() == [expert, expert]
+    before = [part(t, {"actions": executed}) for t in (0, 1)]  # data from before the field
+    out = data._decode_window({**window, "parts": before}, {0: "press the button"}, "train")
+    assert out["actions"].tolist() == [executed, executed]
