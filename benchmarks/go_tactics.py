@@ -67,11 +67,9 @@ def game_counts(game: dict, agent: str, plies: tuple[int, int] = (0, 10**6)) -> 
                 after = board.copy()
                 after.play(move, colour)
                 c["self-atari"] += len(after.group(move)[1]) == 1
-                if mine:
-                    stones = next(iter(mine[0][0]))
-                    c["saved"] += (
-                        after.grid[stones] == _code(me) and len(after.group(stones)[1]) > 1
-                    )
+                if mine:  # the first of its groups in atari: still on the board, and out of it?
+                    point = next(iter(mine[0][0]))
+                    c["saved"] += after.grid[point] == _code(me) and len(after.group(point)[1]) > 1
         before = int((board.grid == _code(me)).sum())
         board.play(move, colour)
         if colour != me and plies[0] <= ply < plies[1]:

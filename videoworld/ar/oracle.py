@@ -36,6 +36,7 @@ from torch import nn
 
 from videoworld.ar.config import LayoutConfig, OptimConfig, as_dataclass, check_history
 from videoworld.ar.model import Transformer, TransformerConfig
+from videoworld.ar.robot_data import ACTION_SPACES
 from videoworld.ar.vocab import FRAME, IM_END, INSTR, RobotLayout, Vocab, WordVocab
 from videoworld.envs.proprio import PROPRIO_DIM, ROBOT_OBS_DIM, proprio_features
 
@@ -122,10 +123,8 @@ class OracleModule(L.LightningModule):
         self.net = Transformer(model, self.vocab.size, len(self.words), INSTR)
         if chunk < 1:
             raise ValueError(f"chunk must be >= 1 (actions per step), got {chunk}")
-        if action_space not in ("relative", "target"):
-            raise ValueError(
-                f"action_space {action_space!r} is not known: use 'relative' or 'target'"
-            )
+        if action_space not in ACTION_SPACES:
+            raise ValueError(f"action_space {action_space!r} is not known: use {ACTION_SPACES}")
         self.chunk = chunk
         self.action_head = nn.Linear(model.d_model, chunk * ACTION_DIM)
         self.proprio = nn.Linear(PROPRIO_DIM, model.d_model) if proprio else None

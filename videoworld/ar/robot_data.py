@@ -124,6 +124,9 @@ def read_targets(episodes_dir: Path) -> dict[int, np.ndarray]:
     return out
 
 
+ACTION_SPACES = ("relative", "target")  # the oracle's xyz: CALVIN's relative or absolute actions
+
+
 class ARRobotData(ShardDataModule):
     """K-step robot histories for the AR transformer (label-free; see the module docstring).
 
@@ -284,9 +287,6 @@ class ARRobotData(ShardDataModule):
         for k in ("__key__", "__shard__", "__index__"):
             out[k] = window[k]
         return out
-
-
-ACTION_SPACES = ("relative", "target")
 
 
 class OracleRobotData(ARRobotData):

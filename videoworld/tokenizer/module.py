@@ -131,10 +131,10 @@ class TokenizerModule(L.LightningModule):
     # -- training ------------------------------------------------------------------------------
     def _recon(self, rec: Tensor, x: Tensor) -> Tensor:
         """Mean pixel loss, plus ``hard_weight`` x the mean over each frame's worst pixels."""
-        l1 = self.hparams.recon_loss == "l1"
-        loss = F.l1_loss(rec.float(), x) if l1 else F.mse_loss(rec.float(), x)
+        diff = rec.float() - x
+        err = diff.abs() if self.hparams.recon_loss == "l1" else diff**2
+        loss = err.mean()
         if self.hparams.hard_weight > 0:
-            err = (rec.float() - x).abs() if l1 else (rec.float() - x) ** 2
             per_pixel = rearrange(err.mean(1), "n h w -> n (h w)")
             k = max(1, round(self.hparams.hard_fraction * per_pixel.shape[1]))
             loss = loss + self.hparams.hard_weight * per_pixel.topk(k, dim=1).values.mean()
