@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from data_recipes.robot_samples import clip_samples, episode_sample
+from videoworld.envs.expert import MOTIONS
 
 RECIPE = "robot_demos"
 RECIPE_VERSION = "1"
@@ -65,6 +66,8 @@ class RobotDemosConfig:
         perturb: per-step probability that a DART-style push of the executed action starts
             (:class:`videoworld.envs.expert.Perturbation`; 0 = clean demonstrations). The
             expert's own actions are kept beside the executed ones as ``expert_actions``.
+        motion: how the expert moves to each waypoint (:class:`videoworld.envs.expert.
+            ScriptedExpert`): "sync" (translation and rotation arrive together) or "sequential".
         workers: worker processes.
     """
 
@@ -87,6 +90,7 @@ class RobotDemosConfig:
     max_steps: int = 360
     give_up: int = 30
     perturb: float = 0.0
+    motion: str = "sequential"
     workers: int = 2
 
     def params(self) -> dict:
@@ -97,6 +101,8 @@ class RobotDemosConfig:
         d["tasks"] = list(d["tasks"])
         if d["perturb"] == 0.0:  # clean data: the manifests of before the option still match
             d.pop("perturb")
+        if d["motion"] == "sequential":  # the expert of before the option: its manifests match
+            d.pop("motion")
         return d
 
 
@@ -151,6 +157,7 @@ def record_episode(cfg: RobotDemosConfig, episode: int, split: str) -> dict:
         on_step=keep,
         give_up=cfg.give_up,
         perturb=cfg.perturb,
+        motion=cfg.motion,
     )
     return {
         "episode": episode,
@@ -342,6 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
             help=f"{_field_help(name)} (default {getattr(d, name)})",
         )
     ap.add_argument("--perturb", type=float, default=d.perturb, help=_field_help("perturb"))
+    ap.add_argument("--motion", choices=MOTIONS, default=d.motion, help=_field_help("motion"))
     ap.add_argument("--gripper-camera", action="store_true", help="also record the gripper camera")
     ap.add_argument("--keep-failures", action="store_true", help="keep failed expert episodes")
     ap.add_argument("--val-instructions", choices=("train", "heldout"), default=d.val_instructions)

@@ -15,15 +15,15 @@ import time
 from multiprocessing import get_context
 
 
-def _run_task(args: tuple[str, int, int, int]) -> dict:
+def _run_task(args: tuple[str, int, int, int, str]) -> dict:
     from videoworld.envs.expert import run_expert_episode
     from videoworld.envs.tabletop import TabletopEnv
     from videoworld.envs.tasks import TASK_NAMES
 
-    task, episodes, seed, max_steps = args
+    task, episodes, seed, max_steps, motion = args
     env = TabletopEnv(task=task, cameras=(), max_episode_steps=max_steps)
     base = seed + 1000 * TASK_NAMES.index(task)
-    results = [run_expert_episode(env, base + i) for i in range(episodes)]
+    results = [run_expert_episode(env, base + i, motion=motion) for i in range(episodes)]
     env.close()
     ok = [r for r in results if r["success"]]
     return {
@@ -43,9 +43,11 @@ def evaluate(
     workers: int = 1,
     max_steps: int = 360,
     progress: bool = True,
+    motion: str = "sequential",
 ) -> list[dict]:
-    """Success rate of the scripted expert for each task (one process per task, ``workers`` at once)."""
-    jobs = [(t, episodes, seed, max_steps) for t in tasks]
+    """Success rate of the scripted expert for each task (one process per task, ``workers`` at
+    once); ``motion`` as :class:`videoworld.envs.expert.ScriptedExpert`'s."""
+    jobs = [(t, episodes, seed, max_steps, motion) for t in tasks]
     if workers <= 1:
         it = map(_run_task, jobs)
         rows = []
@@ -82,6 +84,7 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from videoworld.envs.expert import MOTIONS
     from videoworld.envs.tasks import TASK_NAMES
 
     ap = argparse.ArgumentParser(prog="robot-expert-eval", description=__doc__.split("\n\n")[0])
@@ -94,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--workers", type=int, default=1, help="processes (one task per process)")
     ap.add_argument("--max-steps", type=int, default=360, help="episode limit (CALVIN: 360)")
+    ap.add_argument("--motion", choices=MOTIONS, default="sequential", help="expert motion")
     ap.add_argument("--min-rate", type=float, default=0.95, help="exit 1 if a task is below this")
     ap.add_argument("--json", type=str, default="", help="also write the rows to this JSON file")
     args = ap.parse_args(argv)
@@ -101,7 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     if bad:
         ap.error(f"unknown tasks {bad}: choose from {', '.join(TASK_NAMES)}")
     t0 = time.time()
-    rows = evaluate(args.tasks, args.episodes, args.seed, args.workers, args.max_steps)
+    rows = evaluate(
+        args.tasks, args.episodes, args.seed, args.workers, args.max_steps, motion=args.motion
+    )
     print(format_table(rows))
     print(f"{sum(r['episodes'] for r in rows)} episodes in {time.time() - t0:.0f} s")
     for r in rows:

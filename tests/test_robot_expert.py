@@ -99,3 +99,32 @@ def test_perturbed_expert_is_pushed_off_its_path_and_recovers():
     np.testing.assert_array_equal(executed, expert)
     with pytest.raises(ValueError, match="probability"):
         Perturbation(1.5, seed=0)
+
+
+@pytest.mark.parametrize("task", ["push_red_block_left", "push_pink_block_right"])
+def test_sync_expert_translates_whenever_it_turns(task):
+    """``motion="sync"``: translation and rotation reach each waypoint together, so no step
+    turns the hand on the spot, and it still solves the task. The sequential expert turns on
+    the spot for 14-31 steps of a push (the hand turns to yaw pi over the block); the other
+    groups' waypoints need little turning."""
+
+    def rollout(motion):
+        env = TabletopEnv(task=task, cameras=())
+        acts = []
+        result = run_expert_episode(
+            env, seed=3, on_step=lambda o, a, i: acts.append(a), motion=motion
+        )
+        env.close()
+        a = np.stack(acts)
+        moves, turns = np.linalg.norm(a[:, :3], axis=1) > 1e-3, np.abs(a[:, 3:6]).max(1) > 1e-3
+        return result, int((turns & ~moves).sum())
+
+    sync, sync_spot_turns = rollout("sync")
+    _, seq_spot_turns = rollout("sequential")
+    assert sync["success"], sync
+    assert sync_spot_turns == 0 and seq_spot_turns > 0, (sync_spot_turns, seq_spot_turns)
+
+
+def test_unknown_expert_motion_is_refused():
+    with pytest.raises(ValueError, match="sync"):
+        ScriptedExpert(TabletopEnv(task="open_drawer", cameras=()), motion="fast")

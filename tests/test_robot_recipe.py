@@ -67,7 +67,9 @@ def test_recipe_writes_clips_and_episodes(tmp_path):
         np.testing.assert_array_equal(ep["expert_actions.npy"], ep["actions.npy"])
         np.testing.assert_allclose(meta["expert_actions"], meta["actions"], atol=0)
     assert read_manifest(tmp_path / "frames" / "val")["num_shards"] == 1
-    assert "perturb" not in read_manifest(tmp_path / "frames" / "val")["params"]  # as before it
+    params = read_manifest(tmp_path / "frames" / "val")["params"]
+    assert "perturb" not in params and "motion" not in params  # as before the options
+    assert RobotDemosConfig(motion="sync").params()["motion"] == "sync"
     # a second run finds everything complete
     assert generate(cfg, progress=False)["shards_written"] == 0
 
@@ -77,4 +79,5 @@ def test_recipe_cli_help(capsys):
 
     with pytest.raises(SystemExit) as e:
         main(["--help"])
-    assert e.value.code == 0 and "--frame-stride" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert e.value.code == 0 and "--frame-stride" in out and "--motion" in out

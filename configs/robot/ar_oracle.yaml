@@ -20,6 +20,9 @@
 # against 36.1% and 43.1% without the state (Push 9 of 48): it takes back what the state history
 # lost, and no more. Off, so the oracle stays the strongest reference (at equal success, the
 # simpler one).
+# session 13: at this budget the simulator's exact state does no better than the tokens: a
+# state-input MLP with the same chunking, 1200 steps of batch 16, reaches 24-39%; 10,000-20,000
+# steps of batch 256 reach 75-94% (benchmarks/robot_state_bc.py, docs/BENCHMARKS.md).
 seed_everything: 0
 trainer:
   accelerator: cpu

@@ -19,6 +19,7 @@ import numpy as np
 from .scene import BLOCK_HALF
 from .tabletop import MAX_POS_STEP, MAX_ROT_STEP, TabletopEnv, delta_to_relative, wrap_angle
 
+MOTIONS = ("sequential", "sync")
 SWITCH_AXIS = np.array([0.0, 0.5, 0.866])
 SWITCH_NORMAL = np.array([0.0, -0.866, 0.5])  # out of the switch plate, towards the robot
 FINGER_HALF = 0.017  # half thickness of the closed fingers across the closing axis
@@ -42,10 +43,17 @@ class ScriptedExpert:
 
     Call :meth:`reset` after ``env.reset()`` (it plans from the start state), then :meth:`act`
     each step; the returned action follows ``env.action_mode`` (CALVIN relative by default).
+
+    ``motion`` says how a waypoint's translation and rotation share the steps: ``"sync"`` scales
+    both so they arrive together (every step of a move translates), ``"sequential"`` runs each
+    at its own top speed, so the hand often stops and turns on the spot for many steps.
     """
 
-    def __init__(self, env, seed: int | None = None) -> None:
+    def __init__(self, env, seed: int | None = None, motion: str = "sequential") -> None:
+        if motion not in MOTIONS:
+            raise ValueError(f"unknown expert motion {motion!r}: choose from {MOTIONS}")
         self.env: TabletopEnv = env.unwrapped
+        self.motion = motion
         self.rng = np.random.default_rng(seed)
         self.plan: list[Waypoint] = []
         self.index = 0
@@ -76,11 +84,14 @@ class ScriptedExpert:
             wp = self.plan[self.index]
         dpos = wp.pos - env.target_pos
         dist = float(np.linalg.norm(dpos))
-        step = dpos if dist <= wp.speed else dpos * (wp.speed / dist)
-        deuler = np.clip(wrap_angle(wp.euler - env.target_euler), -MAX_ROT_STEP, MAX_ROT_STEP)
-        at_target = dist <= wp.speed and np.all(
-            np.abs(wrap_angle(wp.euler - env.target_euler)) <= MAX_ROT_STEP
-        )
+        dang = wrap_angle(wp.euler - env.target_euler)
+        at_target = dist <= wp.speed and np.all(np.abs(dang) <= MAX_ROT_STEP)
+        if self.motion == "sync":  # steps left for the slower of the two, both spread over them
+            n = max(dist / wp.speed, float(np.abs(dang).max()) / MAX_ROT_STEP, 1.0)
+            step, deuler = dpos / n, np.clip(dang / n, -MAX_ROT_STEP, MAX_ROT_STEP)
+        else:
+            step = dpos if dist <= wp.speed else dpos * (wp.speed / dist)
+            deuler = np.clip(dang, -MAX_ROT_STEP, MAX_ROT_STEP)
         if at_target and self.index < len(self.plan):
             tcp = env.scene.robot.tcp_pose()[0]
             self.waited += 1
@@ -263,6 +274,7 @@ def run_expert_episode(
     on_step=None,
     give_up: int | None = None,
     perturb: float = 0.0,
+    motion: str = "sequential",
 ) -> dict:
     """Reset ``env`` with ``seed``, roll the expert out until success or truncation.
 
@@ -271,12 +283,13 @@ def run_expert_episode(
     the expert's own (they differ only during a :class:`Perturbation`, of rate ``perturb``,
     relative actions only). With ``give_up``, the episode also stops (as a failure) that many
     steps after the expert finished its plan without success, which saves rendering hopeless
-    episodes. Returns ``{"success", "steps", "task", "instruction"}``.
+    episodes. ``motion`` is the expert's (:class:`ScriptedExpert`). Returns ``{"success",
+    "steps", "task", "instruction"}``.
     """
     obs, info = env.reset(seed=seed, options=options)
     if on_reset is not None:
         on_reset(obs, info)
-    expert = ScriptedExpert(env, seed if expert_seed is None else expert_seed)
+    expert = ScriptedExpert(env, seed if expert_seed is None else expert_seed, motion)
     expert.reset()
     if perturb > 0 and env.unwrapped.action_mode != "relative":
         raise ValueError("perturb needs the env's relative actions (action_mode='relative')")
