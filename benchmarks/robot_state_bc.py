@@ -9,10 +9,12 @@ actions, with the oracle's action chunking (the next ``--chunk`` actions, execut
 ensemble). It is then rolled out in the closed loop from the eval stage's seeds (layouts the
 training data did not use), rendering nothing.
 
-If this policy solves the tasks, the learning set-up (demonstrations, relative actions, chunking,
-budget) suffices and the oracle's gap is perception; if it fails too, the gap is in the set-up.
+Compared at equal training (``--steps`` x ``--batch``; the oracle's main-job budget is 1200 x 16):
+where this policy succeeds and the oracle does not, the oracle's gap is perception; where both
+fail, it is in the set-up or the budget (docs/BENCHMARKS.md, robot, session 13).
 
-    .venv/bin/python -m benchmarks.robot_state_bc --steps 3000
+    .venv/bin/python -m benchmarks.robot_state_bc --steps 1200 --batch 16
+    .venv/bin/python -m benchmarks.robot_state_bc --steps 10000
 
 Action labels and simulator state are read here, by a diagnostic baseline; no stage reads them.
 """
@@ -28,9 +30,11 @@ import torch
 import webdataset as wds
 from torch import nn
 
+from videoworld.ar.oracle import to_action
 from videoworld.data.shards import decode_member, list_shards
 from videoworld.envs.proprio import proprio_features
 from videoworld.envs.tasks import TASK_NAMES, get_task, tasks_in_group
+from videoworld.evaluate.robot_agent import temporal_ensemble
 
 
 def load_episodes(split_dir: Path) -> list[dict]:
@@ -64,8 +68,9 @@ def features(robot_obs: np.ndarray, scene_obs: np.ndarray, task: int) -> torch.T
 
 
 def training_set(episodes: list[dict], chunk: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(inputs [N, F], targets [N, chunk, 7]): each step's state and its next ``chunk`` actions
-    (the episode's last action repeats past its end, as the oracle's data pads its chunks)."""
+    """(inputs [N, F], targets [N, chunk, 7]): each step's state and its next ``chunk`` actions.
+    Past the episode's end its last action repeats (the oracle's clips instead stop H steps
+    before the end, so it never trains on the last steps' states)."""
     xs, ys = [], []
     for ep in episodes:
         a = torch.as_tensor(ep["actions"], dtype=torch.float32)
@@ -118,21 +123,18 @@ def train(policy, x, y, steps: int, batch: int, lr: float, seed: int) -> float:
 @torch.no_grad()
 def rollout(policy, task: str, seed: int, max_steps: int, decay: float) -> bool:
     """One closed-loop episode; the executed action is the temporal ensemble of every chunk that
-    covers the step (weights exp(-decay * age), ACT), as the oracle's agent does."""
+    covers the step (ACT), with the oracle's agent's weights and gripper threshold."""
     from videoworld.envs.tabletop import TabletopEnv
 
     env = TabletopEnv(task=task, cameras=(), max_episode_steps=max_steps)
     obs, _ = env.reset(seed=seed, options={"task": task})
-    chunks: list[tuple[int, torch.Tensor]] = []
+    chunks: list[torch.Tensor] = []
     ok = False
-    for t in range(max_steps):
+    for _ in range(max_steps):
         x = features(obs["robot_obs"][None], obs["scene_obs"][None], TASK_NAMES.index(task))
-        chunks.append((t, policy(x)[0]))
-        chunks = [(s, c) for s, c in chunks if t - s < policy.chunk]
-        w = torch.tensor([np.exp(-decay * (t - s)) for s, _ in chunks])
-        a = sum(wi * c[t - s] for wi, (s, c) in zip(w, chunks)) / w.sum()
-        action = np.concatenate([a[:6].clamp(-1, 1).numpy(), [1.0 if a[6] > 0 else -1.0]])
-        obs, _, terminated, truncated, info = env.step(action.astype(np.float32))
+        chunks = (chunks + [policy(x)[0]])[-policy.chunk :]  # oldest first
+        action = to_action(temporal_ensemble(chunks, decay)).numpy().astype(np.float32)
+        obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             ok = bool(info["success"])
             break

@@ -21,8 +21,8 @@
 # lost, and no more. Off, so the oracle stays the strongest reference (at equal success, the
 # simpler one).
 # session 13: at this budget the simulator's exact state does no better than the tokens: a
-# state-input MLP with the same chunking, 1200 steps of batch 16, reaches 24-39%; 10,000-20,000
-# steps of batch 256 reach 75-94% (benchmarks/robot_state_bc.py, docs/BENCHMARKS.md).
+# state-input MLP with the same chunking, 1200 steps of batch 16, reaches 25-40%; 10,000-20,000
+# steps of batch 256 reach 76-96% (benchmarks/robot_state_bc.py, docs/BENCHMARKS.md).
 seed_everything: 0
 trainer:
   accelerator: cpu
