@@ -33,8 +33,9 @@ from torch import nn
 from videoworld.ar.oracle import to_action
 from videoworld.data.shards import decode_member, list_shards
 from videoworld.envs.proprio import proprio_features
-from videoworld.envs.tasks import TASK_NAMES, get_task, tasks_in_group
+from videoworld.envs.tasks import TASK_NAMES
 from videoworld.evaluate.robot_agent import temporal_ensemble
+from videoworld.evaluate.robot_data import RobotEvalData
 
 
 def load_episodes(split_dir: Path) -> list[dict]:
@@ -169,18 +170,18 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     policy.eval()
+    jobs = RobotEvalData(
+        data_dir=Path(args.data),
+        tasks=args.tasks or None,
+        rollouts_per_group=args.per_group,
+        first_seed=args.first_seed,
+    ).jobs()  # the eval stage's seeds, checked against the recorded episodes'
     wins: dict[str, list[bool]] = {}
-    for ti, task in enumerate(TASK_NAMES):
-        if args.tasks and task not in args.tasks:
-            continue
-        group = get_task(task).group
-        n = -(-args.per_group // len(tasks_in_group(group)))
-        res = [
-            rollout(policy, task, args.first_seed + 100_000 * ti + i, args.max_steps, args.decay)
-            for i in range(n)
-        ]
-        wins.setdefault(group, []).extend(res)
-        print(f"  {task}: {sum(res)}/{n}", flush=True)
+    for task in dict.fromkeys(j["task"] for j in jobs):
+        mine = [j for j in jobs if j["task"] == task]
+        res = [rollout(policy, task, j["seed"], args.max_steps, args.decay) for j in mine]
+        wins.setdefault(mine[0]["group"], []).extend(res)
+        print(f"  {task}: {sum(res)}/{len(res)}", flush=True)
     total = [r for v in wins.values() for r in v]
     row = ", ".join(f"{g} {100 * np.mean(v):.1f}" for g, v in wins.items())
     print(
