@@ -1,6 +1,9 @@
 """AR training throughput: tokens/s of a config's model, its share of the measured bf16 matmul
 peak, and the LightningModule's step time against a plain PyTorch loop on the same model and batch.
 
+It also times the step's matrix products alone, at their own shapes (the ceiling: the share of
+peak that a step doing nothing but its GEMMs would reach).
+
     .venv/bin/python -m benchmarks.ar_train --config configs/ar.yaml --steps 20 [--compile]
 """
 
@@ -28,6 +31,41 @@ def train_flops(module, batch_size: int) -> float:
         )
         head += 2 * cfg.d_model * (hi - lo) * len(pos)
     return 3 * batch_size * (trunk + attention + head)
+
+
+def step_gemms(module, batch_size: int) -> list[tuple[int, int, int, int]]:
+    """The (batch, m, k, n) of every matrix product of one training step, forward and backward, as
+    the model runs them (attention over the full t x t scores)."""
+    cfg, t = module.net.cfg, module.layout.seq_len - 1
+    m, d, hd = batch_size * t, cfg.d_model, cfg.d_model // cfg.n_heads
+    bh = batch_size * cfg.n_heads
+    linears = [(d, 3 * d), (d, d), (d, 2 * cfg.hidden), (cfg.hidden, d)] * cfg.n_layers
+    for kind, pos in module.target_pos.items():
+        lo, hi = (
+            module.vocab.range(kind) if module.hparams.constrained_loss else (0, module.vocab.size)
+        )
+        linears.append((d, hi - lo, batch_size * len(pos)))
+    out = []
+    for k, n, *rows in linears:
+        rows = rows[0] if rows else m
+        out += [(1, rows, k, n), (1, rows, n, k), (1, n, rows, k)]  # forward, dX, dW
+    per_layer = [(bh, t, hd, t), (bh, t, t, hd)]  # forward: q k^T, att v
+    per_layer += [(bh, t, hd, t), (bh, t, t, hd), (bh, t, t, hd), (bh, t, t, hd)]  # backward
+    return out + per_layer * cfg.n_layers
+
+
+def gemm_seconds(shapes, repeats: int = 10) -> float:
+    """Median seconds of running all ``shapes`` once each, in bf16."""
+    mats = [
+        (torch.randn(b, m, k).to(torch.bfloat16), torch.randn(b, k, n).to(torch.bfloat16))
+        for b, m, k, n in shapes
+    ]
+
+    def run():
+        for a, b in mats:
+            torch.bmm(a, b)
+
+    return statistics.median(timeit(run, repeats))
 
 
 def plain_step_fn(module, batch, clip: float):
@@ -121,6 +159,12 @@ def main() -> None:
         f"(model FLOPs {flops / 1e9:.2f} G/step)"
     )
 
+    g_sec = gemm_seconds(step_gemms(module, bs))
+    print(
+        f"GEMMs alone: {g_sec * 1e3:.1f} ms/step = the ceiling, {100 * flops / g_sec / peak:.1f}% "
+        f"of bf16 peak; the rest of the step (norms, RoPE, softmax, SwiGLU, loss, optimiser) "
+        f"{(p_med - g_sec) * 1e3:.1f} ms"
+    )
     if args.no_lightning:
         return
     light = lightning_step_times(module, batch, args.steps + 3, args.clip)[3:]
