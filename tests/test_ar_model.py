@@ -330,3 +330,18 @@ def test_module_errors_name_the_fix():
     lazy = ARModule(model=TINY, tokenizer_ckpt="/nonexistent/best.ckpt")  # builds without it
     with pytest.raises(FileNotFoundError, match="make tokenizer"):
         lazy.setup("fit")
+
+
+def test_optimiser_warms_up_decays_and_spares_vectors_from_weight_decay():
+    net = _net()
+    o = OptimConfig(lr=1.0, weight_decay=0.1, warmup_steps=10, min_lr_ratio=0.1)
+    built = o.optimizers(list(net.parameters()), max_steps=110)
+    opt, sched = built["optimizer"], built["lr_scheduler"]["scheduler"]
+    decayed, spared = opt.param_groups
+    assert decayed["weight_decay"] == 0.1 and spared["weight_decay"] == 0.0
+    assert all(p.dim() >= 2 for p in decayed["params"]) and spared["params"]
+    assert all(p.dim() < 2 for p in spared["params"])
+    factor = [sched.lr_lambdas[0](s) for s in range(120)]
+    assert factor[0] == pytest.approx(0.1) and factor[9] == pytest.approx(1.0)
+    assert all(a >= b for a, b in zip(factor[10:], factor[11:]))
+    assert factor[110] == pytest.approx(0.1) and factor[119] == pytest.approx(0.1)

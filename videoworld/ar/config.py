@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import torch
+
 DOMAINS = ("go", "robot")
 
 
@@ -51,6 +53,28 @@ class OptimConfig:
     """step at which the decay ends; 0 = the trainer's max_steps"""
     min_lr_ratio: float = 0.0
     """learning rate at the end of the decay, as a share of lr"""
+
+    def optimizers(self, params: list, max_steps: int) -> dict:
+        """AdamW over ``params`` (weight decay on matrices only) and its schedule, stepped per
+        step, as ``configure_optimizers`` returns them; the decay ends at ``decay_steps``, or at
+        ``max_steps`` (the trainer's) when that is 0."""
+        groups = [
+            {"params": [p for p in params if p.dim() >= 2], "weight_decay": self.weight_decay},
+            {"params": [p for p in params if p.dim() < 2], "weight_decay": 0.0},
+        ]
+        opt = torch.optim.AdamW(groups, lr=self.lr, betas=tuple(self.betas))
+        end = self.decay_steps or max(max_steps, 0)
+
+        def factor(step: int) -> float:
+            if step < self.warmup_steps:
+                return (step + 1) / self.warmup_steps
+            if end <= self.warmup_steps:
+                return 1.0
+            frac = min(1.0, (step - self.warmup_steps) / (end - self.warmup_steps))
+            return 1.0 - (1.0 - self.min_lr_ratio) * frac
+
+        sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
 
 
 def as_dataclass(cls, value):

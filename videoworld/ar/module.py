@@ -385,23 +385,4 @@ class ARModule(L.LightningModule):
 
     # -- optimiser -----------------------------------------------------------------------------
     def configure_optimizers(self):
-        o = self.optim_cfg
-        decay = [p for p in self.net.parameters() if p.dim() >= 2]
-        no_decay = [p for p in self.net.parameters() if p.dim() < 2]
-        groups = [
-            {"params": decay, "weight_decay": o.weight_decay},
-            {"params": no_decay, "weight_decay": 0.0},
-        ]
-        opt = torch.optim.AdamW(groups, lr=o.lr, betas=tuple(o.betas))
-        end = o.decay_steps or (self.trainer.max_steps if self.trainer.max_steps > 0 else 0)
-
-        def factor(step: int) -> float:
-            if step < o.warmup_steps:
-                return (step + 1) / o.warmup_steps
-            if end <= o.warmup_steps:
-                return 1.0
-            frac = min(1.0, (step - o.warmup_steps) / (end - o.warmup_steps))
-            return 1.0 - (1.0 - o.min_lr_ratio) * frac
-
-        sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
-        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
+        return self.optim_cfg.optimizers(list(self.net.parameters()), self.trainer.max_steps)

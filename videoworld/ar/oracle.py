@@ -273,23 +273,4 @@ class OracleModule(L.LightningModule):
         path.write_text(json.dumps(metrics, indent=1, sort_keys=True))
 
     def configure_optimizers(self):
-        o = self.optim_cfg
-        params = list(self.parameters())
-        groups = [
-            {"params": [p for p in params if p.dim() >= 2], "weight_decay": o.weight_decay},
-            {"params": [p for p in params if p.dim() < 2], "weight_decay": 0.0},
-        ]
-        opt = torch.optim.AdamW(groups, lr=o.lr, betas=tuple(o.betas))
-        end = o.decay_steps or max(self.trainer.max_steps, 0)
-
-        def factor(step: int) -> float:
-            if step < o.warmup_steps:
-                return (step + 1) / o.warmup_steps
-            if end <= o.warmup_steps:
-                return 1.0
-            return 1.0 - (1.0 - o.min_lr_ratio) * min(
-                1.0, (step - o.warmup_steps) / (end - o.warmup_steps)
-            )
-
-        sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
-        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
+        return self.optim_cfg.optimizers(list(self.parameters()), self.trainer.max_steps)
