@@ -1,11 +1,12 @@
 """The auto-regressive transformer of VideoWorld (paper Sec. 3.3): a Llama-style decoder.
 
 Pre-norm blocks of RMSNorm -> causal self-attention with rotary position embedding (RoPE;
-``F.scaled_dot_product_attention``, or explicit matmuls for short sequences on CPU) -> RMSNorm -> SwiGLU MLP, a final RMSNorm and an output head
-(optionally tied to the token embedding). The model returns hidden states; :meth:`Transformer.logits`
-projects them onto one id range ``[lo, hi)`` of the joint vocabulary (see
-:mod:`videoworld.ar.vocab`), which is how training restricts the softmax to a target's kind and
-how generation decodes under constraints. A :class:`KVCache` makes generation O(T) per token.
+``F.scaled_dot_product_attention``, or explicit matmuls for short sequences on CPU) -> RMSNorm
+-> SwiGLU MLP, a final RMSNorm and an output head (optionally tied to the token embedding). The
+model returns hidden states; :meth:`Transformer.logits` projects them onto one id range
+``[lo, hi)`` of the joint vocabulary (see :mod:`videoworld.ar.vocab`), which is how training
+restricts the softmax to a target's kind and how generation decodes under constraints. A
+:class:`KVCache` makes generation O(T) per token.
 
 No Lightning here: :mod:`videoworld.ar.module` adds the losses, optimiser and logging.
 """
