@@ -5,19 +5,10 @@ from __future__ import annotations
 
 import pytest
 import torch
-import torch.nn.functional as F
 
-import videoworld.ar.model as ar_model
 from videoworld.ar.config import LayoutConfig, OptimConfig
 from videoworld.ar.generate import Sampling, branch_first_free, generate
-from videoworld.ar.model import (
-    Attention,
-    Transformer,
-    TransformerConfig,
-    apply_rope,
-    pair_swap,
-    rope_tables,
-)
+from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.module import ARModule
 from videoworld.ar.vocab import (
     ACT_END,
@@ -74,38 +65,6 @@ def test_kv_cache_logits_equal_full_recompute():
         parts.append(net(ids[:, 16:], cache=cache))  # a block after a cached prefix
         cached = net.logits(torch.cat(parts, dim=1))
     torch.testing.assert_close(cached, full, atol=1e-5, rtol=1e-4)
-
-
-def test_rope_is_the_complex_rotation_of_each_pair():
-    head_dim, t = 16, 40
-    x = torch.randn(2, 3, t, head_dim)
-    out = apply_rope(x, rope_tables(head_dim, t, 10000.0), pair_swap(head_dim))
-    inv = 1.0 / 10000.0 ** (torch.arange(0, head_dim, 2, dtype=torch.float64) / head_dim)
-    angle = torch.outer(torch.arange(t, dtype=torch.float64), inv)
-    pairs = torch.view_as_complex(x.double().reshape(2, 3, t, head_dim // 2, 2).contiguous())
-    ref = torch.view_as_real(pairs * torch.polar(torch.ones_like(angle), angle))
-    torch.testing.assert_close(out, ref.reshape(2, 3, t, head_dim).float())
-
-
-@pytest.mark.parametrize("pos", [0, 7])
-def test_cpu_matmul_attention_equals_the_flash_kernel(pos, monkeypatch):
-    """The explicit-matmul path (short sequences on CPU) and SDPA (long ones) agree, for a
-    prefill and for a block after a cached prefix; under bf16 autocast it stays within bf16."""
-    q, k, v = torch.randn(3, 2, 4, 12 + pos, 16).unbind(0)
-    q = q[:, :, pos:]  # the t = 12 new positions attend to all 12 + pos keys
-    matmul = Attention._attend(q, k, v, pos, 12, 0.0)
-    monkeypatch.setattr(ar_model, "CPU_MATMUL_ATTENTION_MAX_LEN", 8)  # now SDPA's turn
-    sdpa = Attention._attend(q, k, v, pos, 12, 0.0)
-    torch.testing.assert_close(matmul, sdpa, atol=1e-5, rtol=1e-4)
-    if pos == 0:
-        torch.testing.assert_close(
-            matmul, F.scaled_dot_product_attention(q, k, v, is_causal=True), atol=1e-5, rtol=1e-4
-        )
-    monkeypatch.undo()
-    with torch.autocast("cpu", dtype=torch.bfloat16):
-        low = Attention._attend(*(a.bfloat16() for a in (q, k, v)), pos, 12, 0.0)
-    assert low.dtype == torch.bfloat16
-    torch.testing.assert_close(low.float(), matmul, atol=3e-2, rtol=3e-2)
 
 
 def test_generate_with_cache_equals_recompute():

@@ -1,12 +1,11 @@
 """The auto-regressive transformer of VideoWorld (paper Sec. 3.3): a Llama-style decoder.
 
-Pre-norm blocks of RMSNorm -> causal self-attention with rotary position embedding (RoPE;
-``F.scaled_dot_product_attention``, or explicit matmuls for short sequences on CPU) -> RMSNorm
--> SwiGLU MLP, a final RMSNorm and an output head (optionally tied to the token embedding). The
-model returns hidden states; :meth:`Transformer.logits` projects them onto one id range
-``[lo, hi)`` of the joint vocabulary (see :mod:`videoworld.ar.vocab`), which is how training
-restricts the softmax to a target's kind and how generation decodes under constraints. A
-:class:`KVCache` makes generation O(T) per token.
+Pre-norm blocks of RMSNorm -> causal self-attention with rotary position embedding (RoPE,
+``F.scaled_dot_product_attention``) -> RMSNorm -> SwiGLU MLP, a final RMSNorm and an output head
+(optionally tied to the token embedding). The model returns hidden states; :meth:`Transformer.logits`
+projects them onto one id range ``[lo, hi)`` of the joint vocabulary (see
+:mod:`videoworld.ar.vocab`), which is how training restricts the softmax to a target's kind and
+how generation decodes under constraints. A :class:`KVCache` makes generation O(T) per token.
 
 No Lightning here: :mod:`videoworld.ar.module` adds the losses, optimiser and logging.
 """
@@ -20,9 +19,6 @@ import torch
 import torch.nn.functional as F
 from einops import rearrange
 from torch import nn
-
-CPU_MATMUL_ATTENTION_MAX_LEN = 512
-"""on CPU, attention over at most this many keys runs as explicit matmuls (see Attention._attend)"""
 
 
 @dataclass(frozen=True)
@@ -71,29 +67,21 @@ class RMSNorm(nn.Module):
 
 
 def rope_tables(head_dim: int, max_len: int, base: float) -> torch.Tensor:
-    """Rotations of the rotary embedding (adjacent pairs share an angle) as ``(cos, sin)`` at full
-    head width: [max_len, 2, head_dim] float32."""
+    """Rotations of the rotary embedding (adjacent pairs) as ``(cos, sin)``: [max_len, head_dim/2, 2]
+    float32."""
     inv = 1.0 / base ** (torch.arange(0, head_dim, 2, dtype=torch.float64) / head_dim)
-    angles = torch.outer(torch.arange(max_len, dtype=torch.float64), inv).repeat_interleave(2, -1)
-    return torch.stack([angles.cos(), angles.sin()], 1).float()
+    angles = torch.outer(torch.arange(max_len, dtype=torch.float64), inv)
+    return torch.stack([angles.cos(), angles.sin()], -1).float()
 
 
-def pair_swap(head_dim: int) -> torch.Tensor:
-    """The signed permutation that maps each pair ``(a, b)`` of a row to ``(-b, a)``: [hd, hd]."""
-    swap = torch.zeros(head_dim, head_dim)
-    even = torch.arange(0, head_dim, 2)
-    swap[even + 1, even] = -1.0
-    swap[even, even + 1] = 1.0
-    return swap
-
-
-def apply_rope(x: torch.Tensor, rot: torch.Tensor, swap: torch.Tensor) -> torch.Tensor:
+def apply_rope(x: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
     """Rotate ``x`` [..., T, head_dim] (q and k stacked in the leading dims) by the rotations of its
-    positions ``rot`` [T, 2, head_dim], in x's dtype: ``x cos + (x @ swap) sin`` is the complex
-    product of each pair. The swap (:func:`pair_swap`) is a matmul because on CPU that costs less
-    than splitting the pairs and stacking them back; its products are exact."""
-    cos, sin = rot.to(x.dtype).unbind(-2)
-    return x * cos + (x @ swap.to(x.dtype)) * sin
+    positions ``rot`` [T, head_dim/2, 2]; computed in float32, returned in float32. Written in
+    real arithmetic (the complex product), which ``torch.compile`` can fuse."""
+    x0, x1 = rearrange(x.float(), "... (d two) -> two ... d", two=2)
+    cos, sin = rot.unbind(-1)
+    out = torch.stack([x0 * cos - x1 * sin, x0 * sin + x1 * cos], -1)
+    return rearrange(out, "... d two -> ... (d two)")
 
 
 class KVCache:
@@ -130,44 +118,36 @@ class Attention(nn.Module):
         self.out = nn.Linear(cfg.d_model, cfg.d_model, bias=False)
         self.dropout = cfg.dropout
 
-    def forward(self, x, rot, swap, cache: KVCache | None, layer: int, max_len: int):
+    def forward(self, x, rot, cache: KVCache | None, layer: int, max_len: int):
         qkv = rearrange(self.qkv(x), "b t (three h d) -> three b h t d", three=3, h=self.heads)
-        q, k = apply_rope(qkv[:2], rot, swap).unbind(0)
-        v = qkv[2]
+        q, k = apply_rope(qkv[:2], rot).unbind(0)  # float32: RoPE and attention run in fp32
+        v = qkv[2].to(q.dtype) if x.device.type == "cpu" else qkv[2]
+        if x.device.type != "cpu":
+            q, k = q.to(v.dtype), k.to(v.dtype)
         t, pos = x.shape[1], cache.pos if cache is not None else 0
         if cache is not None:
             k, v = cache.update(layer, k, v, max_len)
         p = self.dropout if self.training else 0.0
-        y = self._attend(q, k, v, pos, t, p)
+        if x.device.type == "cpu":  # the CPU flash kernel is ~5x slower in bf16 than in fp32
+            with torch.autocast("cpu", enabled=False):
+                y = self._attend(q, k, v, pos, t, p)
+        else:
+            y = self._attend(q, k, v, pos, t, p)
         y = self.out(rearrange(y, "b h t d -> b t (h d)"))
         return F.dropout(y, p, True) if p else y
 
     @staticmethod
     def _attend(q, k, v, pos: int, t: int, p: float) -> torch.Tensor:
-        """Causal attention of the t new positions (after ``pos`` cached ones) over all keys."""
-        n = k.shape[2]
-        if q.device.type == "cpu" and n <= CPU_MATMUL_ATTENTION_MAX_LEN:
-            # explicit matmuls and softmax, all in the compute dtype (bf16 under autocast; the
-            # softmax kernel sums in fp32): at our lengths, forward + backward take ~0.6x the time
-            # of the flash kernel in fp32 on CPU, and the flash kernel is slower still in bf16
-            scores = (q * q.shape[-1] ** -0.5) @ k.transpose(-1, -2)
-            if t > 1:
-                rows = torch.arange(pos, pos + t, device=q.device)[:, None]
-                scores = scores.masked_fill(torch.arange(n, device=q.device) > rows, -torch.inf)
-            att = torch.softmax(scores, dim=-1)
-            return F.dropout(att, p, True) @ v if p else att @ v
-        if q.device.type == "cpu":  # long sequences: the flash kernel, in fp32 (see above)
-            with torch.autocast("cpu", enabled=False):
-                return Attention._sdpa(q.float(), k.float(), v.float(), pos, t, p)
-        return Attention._sdpa(q, k.to(q.dtype), v.to(q.dtype), pos, t, p)
-
-    @staticmethod
-    def _sdpa(q, k, v, pos: int, t: int, p: float) -> torch.Tensor:
         if pos == 0:
-            return F.scaled_dot_product_attention(q, k, v, is_causal=True, dropout_p=p)
-        rows = torch.arange(pos, pos + t, device=q.device)[:, None]
-        mask = torch.arange(pos + t, device=q.device)[None, :] <= rows
-        return F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=p)
+            y = F.scaled_dot_product_attention(q, k, v, is_causal=True, dropout_p=p)
+        elif t == 1 and not p:  # one new position: three small ops beat the fused kernel's set-up
+            att = torch.softmax((q @ k.transpose(-1, -2)) * q.shape[-1] ** -0.5, dim=-1)
+            y = att @ v
+        else:  # a block of new positions after a cached prefix
+            rows = torch.arange(pos, pos + t, device=q.device)[:, None]
+            mask = torch.arange(pos + t, device=q.device)[None, :] <= rows
+            y = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=p)
+        return y
 
 
 class SwiGLU(nn.Module):
@@ -191,8 +171,8 @@ class Block(nn.Module):
         self.norm2 = RMSNorm(cfg.d_model, cfg.norm_eps)
         self.mlp = SwiGLU(cfg)
 
-    def forward(self, x, rot, swap, cache, layer, max_len):
-        x = x + self.attn(self.norm1(x), rot, swap, cache, layer, max_len)
+    def forward(self, x, rot, cache, layer, max_len):
+        x = x + self.attn(self.norm1(x), rot, cache, layer, max_len)
         return x + self.mlp(self.norm2(x))
 
 
@@ -224,10 +204,9 @@ class Transformer(nn.Module):
         self.blocks = nn.ModuleList(Block(cfg) for _ in range(cfg.n_layers))
         self.norm = RMSNorm(cfg.d_model, cfg.norm_eps)
         self.head = None if cfg.tie_embeddings else nn.Linear(cfg.d_model, vocab_size, bias=False)
-        head_dim = cfg.d_model // cfg.n_heads
-        # RoPE's (cos, sin) and pair swap, not part of the checkpoint; read in float32 by forward
-        self.register_buffer("rot", rope_tables(head_dim, cfg.max_seq_len, cfg.rope_base), False)
-        self.register_buffer("swap", pair_swap(head_dim), persistent=False)
+        rot = rope_tables(cfg.d_model // cfg.n_heads, cfg.max_seq_len, cfg.rope_base)
+        # (cos, sin) pairs, not part of the checkpoint; read back in float32 by forward
+        self.register_buffer("rot", rot, persistent=False)
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -270,7 +249,7 @@ class Transformer(nn.Module):
             x = x + extra.to(x.dtype)
         rot = self.rot[pos : pos + t].float()
         for i, block in enumerate(self.blocks):
-            x = block(x, rot, self.swap.float(), cache, i, self.cfg.max_seq_len)
+            x = block(x, rot, cache, i, self.cfg.max_seq_len)
         if cache is not None:
             cache.pos += t
         return self.norm(x)
