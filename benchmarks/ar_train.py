@@ -34,24 +34,24 @@ def train_flops(module, batch_size: int) -> float:
 
 
 def step_gemms(module, batch_size: int) -> list[tuple[int, int, int, int]]:
-    """The (batch, m, k, n) of every matrix product of one training step, forward and backward, as
-    the model runs them (attention over the full t x t scores)."""
+    """The (batch, m, k, n) of every matrix product of one training step, forward and backward:
+    the linears, the output head over each target kind's range, and attention's two products
+    over the full t x t scores (on CPU the step runs those inside the fp32 flash kernel; here
+    they are timed as bf16 GEMMs, as the ceiling)."""
     cfg, t = module.net.cfg, module.layout.seq_len - 1
     m, d, hd = batch_size * t, cfg.d_model, cfg.d_model // cfg.n_heads
     bh = batch_size * cfg.n_heads
-    linears = [(d, 3 * d), (d, d), (d, 2 * cfg.hidden), (cfg.hidden, d)] * cfg.n_layers
+    linears = [(m, d, 3 * d), (m, d, d), (m, d, 2 * cfg.hidden), (m, cfg.hidden, d)]
+    linears *= cfg.n_layers
     for kind, pos in module.target_pos.items():
         lo, hi = (
             module.vocab.range(kind) if module.hparams.constrained_loss else (0, module.vocab.size)
         )
-        linears.append((d, hi - lo, batch_size * len(pos)))
-    out = []
-    for k, n, *rows in linears:
-        rows = rows[0] if rows else m
-        out += [(1, rows, k, n), (1, rows, n, k), (1, n, rows, k)]  # forward, dX, dW
+        linears.append((batch_size * len(pos), d, hi - lo))
+    out = [g for rows, k, n in linears for g in ((1, rows, k, n), (1, rows, n, k), (1, n, rows, k))]
     per_layer = [(bh, t, hd, t), (bh, t, t, hd)]  # forward: q k^T, att v
     per_layer += [(bh, t, hd, t), (bh, t, t, hd), (bh, t, t, hd), (bh, t, t, hd)]  # backward
-    return out + per_layer * cfg.n_layers
+    return out + per_layer * cfg.n_layers  # the linears' triples: forward, dX, dW
 
 
 def gemm_seconds(shapes, repeats: int = 10) -> float:
