@@ -4,7 +4,10 @@ peak, and the LightningModule's step time against a plain PyTorch loop on the sa
 It also times the step's matrix products alone, at their own shapes (the ceiling: the share of
 peak that a step doing nothing but its GEMMs would reach).
 
-    .venv/bin/python -m benchmarks.ar_train --config configs/ar.yaml --steps 20 [--compile]
+    .venv/bin/python -m benchmarks.ar_train --config configs/ar.yaml --steps 20 [--rounds 3]
+
+The Lightning comparison alternates the two loops ``--rounds`` times and times Lightning's whole
+loop iteration (batch fetch, hooks, logging and the step), not just the step inside the hooks.
 """
 
 from __future__ import annotations
@@ -83,23 +86,31 @@ def plain_step_fn(module, batch, clip: float):
 
 
 class _StepTimer(L.Callback):
+    """Each training batch's start and end time: ``end - start`` is the step inside Lightning's
+    hooks; ``start[i + 1] - start[i]`` is one whole loop iteration (fetch, hooks, logging, step)."""
+
     def __init__(self) -> None:
-        self.times: list[float] = []
-        self._t = 0.0
+        self.starts: list[float] = []
+        self.ends: list[float] = []
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
-        self._t = time.perf_counter()
+        self.starts.append(time.perf_counter())
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
-        self.times.append(time.perf_counter() - self._t)
+        self.ends.append(time.perf_counter())
 
 
-def lightning_step_times(module, batch, steps: int, clip: float) -> list[float]:
+def lightning_step_times(
+    module, batch, steps: int, clip: float, warmup: int = 3
+) -> tuple[list[float], list[float]]:
+    """(hook-to-hook step times, whole-iteration times) of ``steps`` steps of ``Trainer.fit``
+    after ``warmup`` untimed ones, on the same in-memory batch as the plain loop."""
     timer = _StepTimer()
+    total = warmup + steps + 1  # one more start closes the last timed iteration
     trainer = L.Trainer(
         accelerator="cpu",
         precision="bf16-mixed",
-        max_steps=steps,
+        max_steps=total,
         logger=False,
         enable_checkpointing=False,
         enable_progress_bar=False,
@@ -109,10 +120,35 @@ def lightning_step_times(module, batch, steps: int, clip: float) -> list[float]:
         limit_val_batches=0,
         callbacks=[timer],
     )
-    loader = torch.utils.data.DataLoader([batch] * steps, batch_size=None)
+    loader = torch.utils.data.DataLoader([batch] * total, batch_size=None)
     module.hparams.image_every_n_steps = 0
     trainer.fit(module, loader)
-    return timer.times
+    inside = [e - s for s, e in zip(timer.starts, timer.ends)][warmup : warmup + steps]
+    loop = [b - a for a, b in zip(timer.starts, timer.starts[1:])][warmup : warmup + steps]
+    return inside, loop
+
+
+def compare_lightning(module, batch, steps: int, clip: float, rounds: int) -> list[dict]:
+    """``rounds`` alternations of the plain loop and ``Trainer.fit``, ``steps`` timed steps each,
+    so that drift of the machine's speed falls on both alike: each round's medians and ratio."""
+    out = []
+    for r in range(rounds):
+        plain = statistics.median(timeit(plain_step_fn(module, batch, clip), steps, warmup=3))
+        inside, loop = lightning_step_times(module, batch, steps, clip)
+        out.append(
+            {
+                "plain": plain,
+                "inside": statistics.median(inside),
+                "loop": statistics.median(loop),
+            }
+        )
+        o = out[-1]
+        print(
+            f"  round {r + 1}: plain {plain * 1e3:.1f} ms, Lightning {o['loop'] * 1e3:.1f} ms per "
+            f"iteration ({o['inside'] * 1e3:.1f} inside the batch hooks): "
+            f"{o['loop'] / plain:.3f}x"
+        )
+    return out
 
 
 def main() -> None:
@@ -123,6 +159,9 @@ def main() -> None:
     parser.add_argument("--clip", type=float, default=1.0)
     parser.add_argument("--threads", type=int, default=0, help="0 = torch's default")
     parser.add_argument("--no-lightning", action="store_true", help="skip the Lightning comparison")
+    parser.add_argument(
+        "--rounds", type=int, default=3, help="alternations of plain loop and Lightning"
+    )
     parser.add_argument(
         "--compile",
         action="store_true",
@@ -167,11 +206,14 @@ def main() -> None:
     )
     if args.no_lightning:
         return
-    light = lightning_step_times(module, batch, args.steps + 3, args.clip)[3:]
-    l_med = statistics.median(light)
+    print(f"LightningModule against the plain loop, {args.rounds} alternating rounds:")
+    rounds = compare_lightning(module, batch, args.steps, args.clip, args.rounds)
+    ratios = sorted(r["loop"] / r["plain"] for r in rounds)
+    l_med = statistics.median(r["loop"] for r in rounds)
     print(
-        f"LightningModule: {l_med * 1e3:.1f} ms/step (median of {len(light)}), "
-        f"{tokens / l_med:,.0f} tokens/s; Lightning / plain = {l_med / p_med:.3f}x"
+        f"LightningModule: {l_med * 1e3:.1f} ms per iteration (median of the rounds), "
+        f"{tokens / l_med:,.0f} tokens/s; Lightning / plain = {statistics.median(ratios):.3f}x "
+        f"(median of {len(ratios)} rounds; range {ratios[0]:.3f}-{ratios[-1]:.3f}x)"
     )
 
 

@@ -99,12 +99,16 @@ def test_missing_ldm_checkpoint_says_what_to_run(tmp_path):
 
 
 def test_generated_inputs_fail_clearly(tmp_path):
-    """A missing AR checkpoint names its make target; the robot IDM refuses ar_ckpt; the fraction
-    must be a share."""
+    """A missing AR checkpoint names its make target (Go and robot); the fraction must be a
+    share."""
     with pytest.raises(FileNotFoundError, match="make ar"):
         IDMModule(ar_ckpt=tmp_path / "nope.ckpt", hidden=32).setup("fit")
-    with pytest.raises(ValueError, match="Go IDM"):
-        IDMModule(domain="robot", ar_ckpt=tmp_path / "ar.ckpt", hidden=32)
+    from videoworld.idm.generated import RobotGeneratedInputs
+
+    with pytest.raises(FileNotFoundError, match="make ar DOMAIN=robot"):
+        RobotGeneratedInputs(tmp_path / "nope.ckpt", tmp_path)
+    with pytest.raises(ValueError, match="IDM data module"):
+        IDMModule(domain="robot", ar_ckpt=tmp_path / "ar.ckpt", hidden=32).setup("fit")
     with pytest.raises(ValueError, match="generated_fraction"):
         IDMModule(generated_fraction=1.5, hidden=32)
 

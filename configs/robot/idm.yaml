@@ -25,6 +25,10 @@ model:
   init_args:
     domain: robot
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/robot/ldm/checkpoints/best.ckpt"
+    # ar_ckpt (session 15, off): half of each batch from the robot AR's generated frame and codes
+    # (set tokenizer_ckpt too); VideoWorld 5.6 / 12.5% on two IDM seeds against 2.8 / 8.3%
+    # without, within noise, for ~15 more minutes of fitting (docs/BENCHMARKS.md)
+    ar_ckpt: null
     fsq_levels: [4, 4, 4, 4, 4, 4]  # fallback only: the LDM checkpoint's levels win
     gripper_loss: bce        # gripper as open/close classification; mse = the paper's all-MSE
     stack_current: true      # x_t stacked before x_{t+1}: 6 input channels

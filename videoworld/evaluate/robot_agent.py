@@ -46,6 +46,7 @@ class ExpertAgent:
     "upper bound" row of the table; it plans from the simulator state, not from pixels."""
 
     name = "expert"
+    reads_frames = False  # the eval may step it in envs that render nothing
 
     def reset(
         self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]
@@ -65,6 +66,7 @@ class RandomAgent:
     chance level of the table (a flailing arm can push a switch or a block by accident)."""
 
     name = "random"
+    reads_frames = False
 
     def reset(
         self, obs: np.ndarray, instructions: Sequence[str], envs: Sequence, seeds: Sequence[int]

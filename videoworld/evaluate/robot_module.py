@@ -110,7 +110,7 @@ class RobotEvalModule(L.LightningModule):
             raise ValueError(f"unknown agents {bad}: choose from {AGENTS}")
         self.agents: dict[str, Any] = {}
         self.rollouts: list[dict] = []
-        self.envs: list = []
+        self.envs: dict[bool, list] = {False: [], True: []}  # by blind (no camera)
         self._videos: dict[tuple[str, str], int] = defaultdict(int)
 
     # ------------------------------------------------------------------ setup
@@ -166,14 +166,22 @@ class RobotEvalModule(L.LightningModule):
             int(tokenizer.hparams.image_size) if tokenizer is not None else hp.image_size
         )
 
-    def _env(self, i: int):
+    def _env(self, i: int, blind: bool = False):
+        """Env ``i`` of the pool; ``blind`` ones render no camera: for agents that read no frames
+        (expert, random), in rollouts that are not filmed. Rendering does not touch the physics,
+        so their rollouts are the same, at a third of the cost of a step."""
         from videoworld.envs.tabletop import TabletopEnv
 
-        while len(self.envs) <= i:
-            self.envs.append(
-                TabletopEnv(image_size=self.image_size, max_episode_steps=self.hparams.max_steps)
+        pool = self.envs[blind]
+        while len(pool) <= i:
+            pool.append(
+                TabletopEnv(
+                    image_size=self.image_size,
+                    max_episode_steps=self.hparams.max_steps,
+                    cameras=() if blind else ("static",),
+                )
             )
-        return self.envs[i]
+        return pool[i]
 
     # ------------------------------------------------------------------ rollouts
     def test_step(self, batch: list[dict], batch_idx: int) -> None:
@@ -183,15 +191,19 @@ class RobotEvalModule(L.LightningModule):
     @torch.no_grad()
     def rollout(self, name: str, jobs: list[dict]) -> list[dict]:
         """Roll ``jobs`` out with agent ``name`` in parallel envs -> one record per job."""
-        agent, envs = self.agents[name], [self._env(i) for i in range(len(jobs))]
+        agent = self.agents[name]
+        record = [self._wants_video(name, j) for j in jobs]
+        blind = not getattr(agent, "reads_frames", True)
+        envs = [self._env(i, blind and not r) for i, r in enumerate(record)]
+        size = self.image_size
+        blank = np.zeros((size, size, 3), np.uint8)  # a blind env's frame: the agent ignores it
         obs, instructions = [], []
         for env, job in zip(envs, jobs):
             env.instruction_split = job["instruction_split"]
             o, info = env.reset(seed=job["seed"], options={"task": job["task"]})
-            obs.append(o["rgb_static"])
+            obs.append(o.get("rgb_static", blank))
             instructions.append(info["instruction"])
         agent.reset(np.stack(obs), instructions, envs, [j["seed"] for j in jobs])
-        record = [self._wants_video(name, j) for j in jobs]
         film = [[o] if r else None for o, r in zip(obs, record)]
         preds = [[] if r else None for r in record]
         active, success, steps = list(range(len(jobs))), [False] * len(jobs), [0] * len(jobs)
@@ -201,7 +213,7 @@ class RobotEvalModule(L.LightningModule):
             still = []
             for row, (i, action) in enumerate(zip(active, actions)):
                 o, _, terminated, truncated, info = envs[i].step(np.asarray(action, np.float32))
-                obs[i], steps[i] = o["rgb_static"], steps[i] + 1
+                obs[i], steps[i] = o.get("rgb_static", blank), steps[i] + 1
                 if film[i] is not None:
                     film[i].append(obs[i])
                     if pred is not None:
@@ -275,9 +287,9 @@ class RobotEvalModule(L.LightningModule):
             videos=self.run_dir / "videos",
             max_steps=self.hparams.max_steps,
         )
-        for env in self.envs:
+        for env in (*self.envs[False], *self.envs[True]):
             env.close()
-        self.envs = []
+        self.envs = {False: [], True: []}
 
     def configure_optimizers(self):
         return None

@@ -1,10 +1,12 @@
-"""Closed-loop inputs for the Go IDM (issue 7, supplement A): the AR model's own next frame and codes.
+"""Closed-loop inputs for the IDM (issues 7 and 10, supplement A): the AR model's own next frame
+and codes.
 
 In play the IDM never sees a true next frame: it gets the frame and the codes the AR transformer
-generated from x_t. :class:`GeneratedInputs` produces exactly those for training and validation
-samples (the frozen AR, greedy, from the tokens of x_t), so the IDM can be fine-tuned on them
-(``generated_fraction`` of each training batch) and scored on them (``move_accuracy_generated``).
-The AR is frozen and greedy, so each sample's inputs are generated once and kept by sample key.
+generated. :class:`GeneratedInputs` (Go, from the tokens of x_t) and
+:class:`RobotGeneratedInputs` (robot, from the history the closed loop holds at x_t) produce
+exactly those for training and validation samples (the frozen AR, greedy), so the IDM can be
+fine-tuned on them (``generated_fraction`` of each training batch) and scored on them. The AR
+is frozen and greedy, so each sample's inputs are generated once and kept by sample key.
 Nothing here reads a label: the labels stay the IDM's own labelled subset.
 """
 
@@ -12,8 +14,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import torch
+from einops import rearrange
 from torch import Tensor
+from webdataset.tariterators import tarfile_samples
 
 
 class GeneratedInputs:
@@ -62,6 +67,143 @@ class GeneratedInputs:
             nxt = (gen["next_frame"].clamp(0, 1) * 255).round().to(torch.uint8).cpu()
             for j, i in enumerate(rows):
                 self._cache[keys[i]] = (nxt[j], gen["codes"][j].cpu())
+        nxt = torch.stack([self._cache[k][0] for k in keys]).to(current.device)
+        codes = torch.stack([self._cache[k][1] for k in keys]).to(current.device)
+        return nxt, codes
+
+
+class RobotGeneratedInputs:
+    """The frozen robot VideoWorld AR model as a source of IDM inputs (issue 10).
+
+    For the clip ``e{episode}_t{t}`` it rebuilds what the closed loop
+    (:class:`videoworld.evaluate.robot_agent.VideoWorldAgent`) holds at step t: the frame tokens
+    of the last K-1 steps up to t, the codes of the steps before t and the episode's
+    instruction. The AR then generates step t's codes and the next frame, greedily. One
+    difference from play: the earlier steps' codes are the LDM's export, where the closed loop
+    feeds back the codes the AR generated at those steps.
+
+    Label-free, like the AR: it reads ``tokens/``, ``codes/`` and the episodes' instructions.
+
+    Args:
+        ar_ckpt: checkpoint of a robot AR that generates codes and the next frame
+            (``predict: codes+video``).
+        tokenizer_ckpt: the frozen tokenizer that draws the AR's next frame (the robot AR
+            configs keep none of their own; ``None``: the AR's ``tokenizer_ckpt``).
+        data_dir: the robot data root (``tokens/<split>``, ``codes/<split>``, ``episodes/``).
+        splits: the splits whose clips may be asked for.
+        batch_size: histories generated per call of the AR (bounds memory, not results).
+    """
+
+    def __init__(
+        self,
+        ar_ckpt: str | Path,
+        data_dir: str | Path,
+        tokenizer_ckpt: str | Path | None = None,
+        splits: tuple[str, ...] = ("train", "val"),
+        batch_size: int = 64,
+    ) -> None:
+        from videoworld.ar.module import ARModule
+
+        path = Path(ar_ckpt)
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"AR checkpoint {path} not found: run 'make ar DOMAIN=robot' first "
+                "(or set model.init_args.ar_ckpt null to train on true next frames only)"
+            )
+        extra = {} if tokenizer_ckpt is None else {"tokenizer_ckpt": str(tokenizer_ckpt)}
+        if tokenizer_ckpt is not None and not Path(tokenizer_ckpt).is_file():
+            raise FileNotFoundError(
+                f"tokenizer checkpoint {tokenizer_ckpt} not found: run 'make tokenizer DOMAIN=robot'"
+            )
+        self.ar = ARModule.load_from_checkpoint(path, map_location="cpu", **extra).eval()
+        layout = self.ar.layout
+        if self.ar.cfg.domain != "robot" or layout.predict != "codes+video":
+            raise ValueError(
+                f"ar_ckpt {path} must be a robot AR that generates codes and the next frame "
+                f"(domain robot, predict codes+video); it has domain {self.ar.cfg.domain!r}, "
+                f"predict {self.ar.hparams.predict!r}"
+            )
+        if self.ar.tokenizer is None:
+            raise ValueError(
+                f"ar_ckpt {path} has no tokenizer_ckpt: set the IDM's tokenizer_ckpt (the robot "
+                f"tokenizer's checkpoint) so the AR's next frames can be drawn"
+            )
+        self.keep = self.ar.cfg.steps - 1  # observed steps of the closed loop's history
+        self.data_dir, self.splits, self.batch_size = Path(data_dir), splits, batch_size
+        self._steps: dict[int, dict[int, tuple[np.ndarray, np.ndarray]]] | None = None
+        self._instructions: dict[int, str] = {}
+        self._cache: dict[str, tuple[Tensor, Tensor]] = {}
+
+    def __len__(self) -> int:
+        return len(self._cache)
+
+    def _index(self) -> dict[int, dict[int, tuple[np.ndarray, np.ndarray]]]:
+        """Episode -> step -> (frame ids of x_t [h, w], codes [H]), read once from the exports."""
+        if self._steps is None:
+            from videoworld.ar.robot_data import episode_of, read_instructions, step_of
+            from videoworld.data.shards import decode_member, list_shards
+
+            steps: dict[int, dict[int, list]] = {}
+            for split in self.splits:
+                for source, member in (("tokens", "tokens.npy"), ("codes", "codes.npy")):
+                    shards = list_shards(self.data_dir / source / split)
+                    if not shards:
+                        raise FileNotFoundError(
+                            f"no {source} shards in {self.data_dir / source / split}: run "
+                            f"'make ldm DOMAIN=robot' (it exports tokens and codes)"
+                        )
+                    urls = [{"url": str(s)} for s in shards]
+                    for s in tarfile_samples(urls, select_files=lambda f, m=member: f.endswith(m)):
+                        arr = decode_member(member, s[member])
+                        row = steps.setdefault(episode_of(s["__key__"]), {})
+                        entry = row.setdefault(step_of(s["__key__"]), [None, None])
+                        if source == "tokens":
+                            entry[0] = arr[0]  # the clip's first frame: x_t
+                        else:
+                            entry[1] = arr
+                self._instructions.update(read_instructions(self.data_dir / "episodes" / split))
+            self._steps = {ep: {t: tuple(v) for t, v in row.items()} for ep, row in steps.items()}
+        return self._steps
+
+    def history(self, key: str) -> tuple[np.ndarray, np.ndarray | None, str]:
+        """Clip ``key`` -> (frame ids [k, h, w] of steps t-k+1..t, codes [k-1, H] of the steps
+        before t or ``None`` at k = 1, instruction), k = min(t + 1, K - 1) as in play."""
+        from videoworld.ar.robot_data import episode_of, step_of
+
+        ep, t = episode_of(key), step_of(key)
+        row = self._index().get(ep)
+        first = max(0, t - self.keep + 1)
+        if row is None or any(s not in row or row[s][1] is None for s in range(first, t + 1)):
+            raise KeyError(
+                f"clip {key}: its history (steps {first}-{t}) is not in the tokens/codes exports "
+                f"of {self.data_dir} ({', '.join(self.splits)}): re-run 'make ldm DOMAIN=robot'"
+            )
+        tokens = np.stack([row[s][0] for s in range(first, t + 1)])
+        codes = np.stack([row[s][1] for s in range(first, t)]) if t > first else None
+        return tokens, codes, self._instructions[ep]
+
+    @torch.no_grad()
+    def __call__(self, keys: list[str], current: Tensor) -> tuple[Tensor, Tensor]:
+        """Clip ``keys`` [B] (``current``: their frames x_t, for the device) -> the AR's next
+        frames uint8 [B, 3, S, S] and its code ids [B, H] of step t."""
+        todo: dict[int, list[str]] = {}  # by history length: one batch shape per call
+        for k in dict.fromkeys(keys):
+            if k not in self._cache:
+                todo.setdefault(len(self.history(k)[0]), []).append(k)
+        h, w = self.ar.cfg.grid
+        for group in todo.values():
+            for start in range(0, len(group), self.batch_size):
+                rows = [self.history(k) for k in group[start : start + self.batch_size]]
+                tokens = torch.from_numpy(np.stack([r[0] for r in rows]).astype(np.int64))
+                past = None
+                if rows[0][1] is not None:
+                    past = torch.from_numpy(np.stack([r[1] for r in rows]).astype(np.int64))
+                out = self.ar.generate_step(tokens, past, [r[2] for r in rows])
+                ids = rearrange(out["next_tokens"], "b (h w) -> b h w", h=h, w=w)
+                frames = self.ar.tokenizer.decode(ids).float().clamp(0, 1)
+                nxt = (frames * 255).round().to(torch.uint8).cpu()
+                for j, key in enumerate(group[start : start + self.batch_size]):
+                    self._cache[key] = (nxt[j], out["codes"][j].cpu())
         nxt = torch.stack([self._cache[k][0] for k in keys]).to(current.device)
         codes = torch.stack([self._cache[k][1] for k in keys]).to(current.device)
         return nxt, codes

@@ -12,10 +12,11 @@ the whole implicit codebook (``[prod(levels), len(levels)]``, a persistent buffe
 LDM's own ``ids_to_codes`` when fitting with ``ldm_ckpt`` (in ``setup``), else from ``fsq_levels``;
 the checkpoint of the IDM therefore needs no LDM at inference.
 
-With ``ar_ckpt`` (Go) the frozen AR model's generated next frame and codes replace the true ones in
+With ``ar_ckpt`` the frozen AR model's generated next frame and codes replace the true ones in
 ``generated_fraction`` of every training batch, so that closed-loop inputs are in distribution
-(issue 7's fine-tuning option), and validation also reports ``move_accuracy_generated``: the
-move accuracy given the AR's generated frame and codes (:mod:`videoworld.idm.generated`).
+(issue 7's fine-tuning option; for the robot, issue 10), and validation also scores the IDM on
+them: Go ``move_accuracy_generated``, robot ``mse_generated_continuous_mean``
+(:mod:`videoworld.idm.generated`).
 
 With ``proprio`` (robot) the IDM also reads the robot's own state at x_t (CALVIN's ``robot_obs``
 through :func:`videoworld.envs.proprio.proprio_features`, one more row beside the frame and code
@@ -36,7 +37,7 @@ from einops import rearrange
 from torchmetrics import Metric
 
 from videoworld.envs.proprio import PROPRIO_DIM, proprio_features
-from videoworld.idm.generated import GeneratedInputs
+from videoworld.idm.generated import GeneratedInputs, RobotGeneratedInputs
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
 
 GRIPPER = 6  # index of the gripper in the 7-D action
@@ -77,8 +78,9 @@ class IDMModule(L.LightningModule):
     Go: ``predict_move`` gives logits over ``board_size**2 + 1`` moves. Robot: ``predict_action``
     gives the 7-D relative action (gripper as +-1). Trained on a small labelled subset
     (:class:`videoworld.idm.data.IDMData`); validation writes ``idm_metrics.json`` in the run folder.
-    ``ar_ckpt`` / ``generated_fraction``: Go only, the share of each training batch whose next
-    frame and codes come from that frozen AR model (see the module docstring; 0 = scored only).
+    ``ar_ckpt`` / ``generated_fraction``: the share of each training batch whose next frame and
+    codes come from that frozen AR model (see the module docstring; 0 = scored only);
+    ``tokenizer_ckpt`` draws the robot AR's next frames (the robot AR keeps no tokenizer).
     """
 
     def __init__(
@@ -99,19 +101,18 @@ class IDMModule(L.LightningModule):
         ar_ckpt: Path | None = None,
         generated_fraction: float = 0.5,
         proprio: bool = False,
+        tokenizer_ckpt: Path | None = None,
     ) -> None:
         super().__init__()
         if proprio and domain != "robot":
             raise ValueError("proprio (the robot state as an input) is for the robot IDM")
         if not 0.0 <= generated_fraction <= 1.0:
             raise ValueError(f"generated_fraction={generated_fraction} must be in [0, 1]")
-        if ar_ckpt is not None and domain != "go":
-            raise ValueError("ar_ckpt (generated inputs) is for the Go IDM: set it null")
         self.save_hyperparameters()
         # a str, not a Path, so that checkpoints load with torch.load(weights_only=True)
-        self.hparams["ldm_ckpt"] = None if ldm_ckpt is None else str(ldm_ckpt)
-        self.hparams["ar_ckpt"] = None if ar_ckpt is None else str(ar_ckpt)
-        self._generated: GeneratedInputs | None = None
+        for name in ("ldm_ckpt", "ar_ckpt", "tokenizer_ckpt"):
+            self.hparams[name] = None if self.hparams[name] is None else str(self.hparams[name])
+        self._generated: GeneratedInputs | RobotGeneratedInputs | None = None
         self.out_dim = board_size * board_size + 1 if domain == "go" else GRIPPER + 1
         table = fsq_code_table(fsq_levels)  # replaced by the LDM's own table in setup("fit")
         self.register_buffer("code_table", table)
@@ -127,7 +128,7 @@ class IDMModule(L.LightningModule):
         if domain == "go":
             self.acc, self.reader_acc, self.gen_acc = _Sums(1), _Sums(1), _Sums(1)
         else:
-            self.sq_err, self.grip_acc = _Sums(GRIPPER + 1), _Sums(1)
+            self.sq_err, self.grip_acc, self.gen_err = _Sums(GRIPPER + 1), _Sums(1), _Sums(1)
         self.val_loss = _Sums(1)
         self._reader_note: str | None = None
         self._train_loss: list[float] = []  # first and latest train loss of this run
@@ -137,7 +138,18 @@ class IDMModule(L.LightningModule):
         IDM reads codes exactly as the LDM wrote them. Building the module needs no LDM (configs
         build anywhere); fitting does."""
         if stage == "fit" and self.hparams.ar_ckpt is not None and self._generated is None:
-            self._generated = GeneratedInputs(self.hparams.ar_ckpt)
+            if self.hparams.domain == "go":
+                self._generated = GeneratedInputs(self.hparams.ar_ckpt)
+            else:  # the robot AR needs each clip's history: the data module's exports
+                data_dir = getattr(getattr(self._trainer, "datamodule", None), "data_dir", None)
+                if data_dir is None:
+                    raise ValueError(
+                        "the robot IDM's ar_ckpt needs a Trainer with the IDM data module (its "
+                        "data_dir holds the exports the AR's histories come from)"
+                    )
+                self._generated = RobotGeneratedInputs(
+                    self.hparams.ar_ckpt, data_dir, self.hparams.tokenizer_ckpt
+                )
         path = self.hparams.ldm_ckpt
         if stage != "fit" or path is None:
             return
@@ -303,6 +315,9 @@ class IDMModule(L.LightningModule):
                 pred[:, GRIPPER] = torch.where(pred[:, GRIPPER] > 0, 1.0, -1.0)
             self.sq_err.update((pred - act) ** 2)
             self.grip_acc.update(((out[:, GRIPPER] > 0) == (act[:, GRIPPER] > 0)).float()[:, None])
+            if self._generated is not None:
+                gen = self._outputs(batch, generated=out.shape[0])[:, :GRIPPER]
+                self.gen_err.update(((gen - act[:, :GRIPPER]) ** 2).mean(1, keepdim=True))
 
     def _reader(self, frames: torch.Tensor) -> torch.Tensor | None:
         """The release's pixel reader on the true x_t, x_{t+1} (the baseline), or None with the
@@ -345,7 +360,10 @@ class IDMModule(L.LightningModule):
             for n, v in val["mse_per_dim"].items():
                 self.log(f"val/mse_{n}", v)
             self.log("val/gripper_acc", val["gripper_accuracy"])
-            metrics = (self.sq_err, self.grip_acc)
+            if self.gen_err.n.item():
+                val["mse_generated_continuous_mean"] = self.gen_err.compute().item()
+                self.log("val/mse_generated", val["mse_generated_continuous_mean"])
+            metrics = (self.sq_err, self.grip_acc, self.gen_err)
         for m in (*metrics, self.val_loss):
             m.reset()
         if not self.trainer.sanity_checking:

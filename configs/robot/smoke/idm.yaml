@@ -27,6 +27,9 @@ model:
   init_args:
     domain: robot
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/robot/ldm/checkpoints/best.ckpt"
+    ar_ckpt: "${oc.env:VW_RUNS,runs}/robot/ar/checkpoints/best.ckpt"  # its generated inputs
+    generated_fraction: 0.5
+    tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/robot/tokenizer/checkpoints/best.ckpt"  # draws its next frames
     fsq_levels: [8, 5, 5, 5]  # fallback only: the LDM checkpoint's levels win
     stack_current: true
     coord_channels: false
