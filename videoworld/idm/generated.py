@@ -173,7 +173,8 @@ class RobotGeneratedInputs:
         ep, t = episode_of(key), step_of(key)
         row = self._index().get(ep)
         first = max(0, t - self.keep + 1)
-        if row is None or any(s not in row or row[s][1] is None for s in range(first, t + 1)):
+        steps = range(first, t + 1)
+        if row is None or any(s not in row or any(v is None for v in row[s]) for s in steps):
             raise KeyError(
                 f"clip {key}: its history (steps {first}-{t}) is not in the tokens/codes exports "
                 f"of {self.data_dir} ({', '.join(self.splits)}): re-run 'make ldm DOMAIN=robot'"
