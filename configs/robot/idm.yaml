@@ -27,7 +27,8 @@ model:
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/robot/ldm/checkpoints/best.ckpt"
     # ar_ckpt (session 15, off): half of each batch from the robot AR's generated frame and codes
     # (set tokenizer_ckpt too); VideoWorld 5.6 / 12.5% on two IDM seeds against 2.8 / 8.3%
-    # without, within noise, for ~15 more minutes of fitting (docs/BENCHMARKS.md)
+    # without, within noise, for a slower fit (about 20 min on one shared thread; not timed
+    # alone at 2 threads) (docs/BENCHMARKS.md)
     ar_ckpt: null
     fsq_levels: [4, 4, 4, 4, 4, 4]  # fallback only: the LDM checkpoint's levels win
     gripper_loss: bce        # gripper as open/close classification; mse = the paper's all-MSE
