@@ -2,11 +2,12 @@
 # trained on a small labelled subset of the train split (the only stage that reads labels).
 # Needs the frames and the LDM export (codes/<split>, mirrored); the LDM checkpoint gives the
 # FSQ code table; for Go the AR checkpoint gives the generated next frames and codes that the IDM
-# is fine-tuned and scored on. Writes $(RUNS)/idm/checkpoints/best.ckpt and
-# $(RUNS)/idm/idm_metrics.json.
+# is fine-tuned and scored on (for the robot only where the config sets ar_ckpt: the smoke tier).
+# Writes $(RUNS)/idm/checkpoints/best.ckpt and $(RUNS)/idm/idm_metrics.json.
 IDM_CKPT := $(RUNS)/idm/checkpoints/best.ckpt
 IDM_LDM_CKPT := $(RUNS)/ldm/checkpoints/best.ckpt
 IDM_AR_CKPT_go := $(RUNS)/ar/checkpoints/best.ckpt
+IDM_AR_CKPT_robot := $(if $(shell grep -Eqs '^ *ar_ckpt: *"' $(CFG)/idm.yaml && echo y),$(RUNS)/ar/checkpoints/best.ckpt)
 
 .PHONY: idm idm-label-curve
 idm: $(IDM_CKPT) ## train the IDM on the labelled subset (accuracy in runs/<domain>/idm/idm_metrics.json)
