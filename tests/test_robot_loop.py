@@ -231,7 +231,8 @@ def _check_generated_inputs(runs: Path, data: Path) -> None:
     torch.testing.assert_close(out_codes[0], want["codes"][0])
     ids = rearrange(want["next_tokens"], "b (h w) -> b h w", h=gen.ar.cfg.grid[0])
     frame = (gen.ar.tokenizer.decode(ids).float().clamp(0, 1) * 255).round().to(torch.uint8)
-    torch.testing.assert_close(nxt[0], frame[0])
+    # the frame was decoded in a batch of 2, the reference alone: CPU kernels may round a pixel
+    torch.testing.assert_close(nxt[0].int(), frame[0].int(), atol=1, rtol=0)
 
 
 def test_eval_seeds_avoid_recorded_episodes(robot_root):

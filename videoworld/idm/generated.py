@@ -187,14 +187,16 @@ class RobotGeneratedInputs:
     def __call__(self, keys: list[str], current: Tensor) -> tuple[Tensor, Tensor]:
         """Clip ``keys`` [B] (``current``: their frames x_t, for the device) -> the AR's next
         frames uint8 [B, 3, S, S] and its code ids [B, H] of step t."""
-        todo: dict[int, list[str]] = {}  # by history length: one batch shape per call
+        todo: dict[int, list[tuple[str, tuple]]] = {}  # by history length: one batch shape
         for k in dict.fromkeys(keys):
             if k not in self._cache:
-                todo.setdefault(len(self.history(k)[0]), []).append(k)
+                hist = self.history(k)
+                todo.setdefault(len(hist[0]), []).append((k, hist))
         h, w = self.ar.cfg.grid
         for group in todo.values():
             for start in range(0, len(group), self.batch_size):
-                rows = [self.history(k) for k in group[start : start + self.batch_size]]
+                part = group[start : start + self.batch_size]
+                rows = [hist for _, hist in part]
                 tokens = torch.from_numpy(np.stack([r[0] for r in rows]).astype(np.int64))
                 past = None
                 if rows[0][1] is not None:
@@ -203,7 +205,7 @@ class RobotGeneratedInputs:
                 ids = rearrange(out["next_tokens"], "b (h w) -> b h w", h=h, w=w)
                 frames = self.ar.tokenizer.decode(ids).float().clamp(0, 1)
                 nxt = (frames * 255).round().to(torch.uint8).cpu()
-                for j, key in enumerate(group[start : start + self.batch_size]):
+                for j, (key, _) in enumerate(part):
                     self._cache[key] = (nxt[j], out["codes"][j].cpu())
         nxt = torch.stack([self._cache[k][0] for k in keys]).to(current.device)
         codes = torch.stack([self._cache[k][1] for k in keys]).to(current.device)
