@@ -28,6 +28,12 @@ model:
     # the same (90.7 / 10.4%). Against random it changes nothing (0 and 1 of 10 wins). The
     # video-only agent has no move code to branch on and stays greedy.
     branch: 8
+    # eye_guard (session 16): refuse a candidate that fills one of the agent's own single-point
+    # eyes, the random player's rule. A Go rule of thumb, not learned from video, so it is off.
+    # Against random (10 games, main job's checkpoints): 0 of 10 wins with it at max_retries 8,
+    # 0 of 10 with max_retries 81 alone, 7 of 20 with both (the agent then passes only when no
+    # legal non-eye move is left).
+    eye_guard: false
     opponents: [random, gnugo-l1, gnugo-l5, gnugo-l10]
     ladder: [[random, gnugo-l1], [gnugo-l1, gnugo-l10], [gnugo-l5, gnugo-l10]]
     arena_workers: 2

@@ -14,10 +14,12 @@ from videoworld.go.board import Board
 class ScriptedAgent(VideoWorldAgent):
     """The agent's choice logic over a fixed list of proposals (first greedy, then the retries)."""
 
-    def __init__(self, proposals: list, max_retries: int, resample_pass: bool) -> None:
+    def __init__(
+        self, proposals: list, max_retries: int, resample_pass: bool, eye_guard: bool = False
+    ) -> None:
         self.proposals, self.calls = [move_to_class(m) for m in proposals], []
         self.max_retries, self.retry_temperature, self.retry_top_k = max_retries, 1.0, 0
-        self.resample_pass, self.branch = resample_pass, 0
+        self.resample_pass, self.branch, self.eye_guard = resample_pass, 0, eye_guard
 
     def render(self, board: Board) -> torch.Tensor:
         return torch.zeros(1, 3, 8, 8, dtype=torch.uint8)
@@ -89,3 +91,26 @@ def test_branch_retries_the_next_most_likely_moves_without_sampling():
     move, stats = agent.choose(board_with_stone())
     assert move == (3, 3) and stats["first_try_illegal"] and stats["retries"] == 2
     assert agent.calls == [(1, 0.0)]
+
+
+def board_with_eye() -> Board:
+    """Black to move, with a single-point eye of its own at the corner (0, 0)."""
+    board = Board(9)
+    for move in [(0, 1), (8, 8), (1, 0), (8, 7)]:
+        board.play(move)
+    return board
+
+
+def test_eye_guard_refuses_filling_an_own_eye_without_calling_it_illegal():
+    board = board_with_eye()
+    assert board.to_move == "b" and board.is_legal((0, 0))
+    plain = ScriptedAgent([(0, 0)], max_retries=2, resample_pass=True)
+    assert plain.choose(board)[0] == (0, 0)  # off by default: the legal eye fill is played
+    guarded = ScriptedAgent(
+        [(0, 0), (0, 0), (2, 2)], max_retries=2, resample_pass=True, eye_guard=True
+    )
+    move, stats = guarded.choose(board)
+    assert move == (2, 2) and stats["retries"] == 2
+    assert not stats["first_try_illegal"]  # the legal rate counts only illegal proposals
+    # a point beside its stones that is not an eye is played
+    assert ScriptedAgent([(0, 2)], 2, True, eye_guard=True).choose(board)[0] == (0, 2)

@@ -39,6 +39,16 @@ def test_batches_are_uint8_frames_without_labels(frames_root):
     assert set(batch) == {"frames", "__key__", "__shard__", "__index__"}
 
 
+def test_predict_batch_size_sets_only_the_export_batches(frames_root):
+    dm = ShardDataModule(
+        data_dir=frames_root / "go", batch_size=2, predict_batch_size=3, predict_split="train"
+    )
+    predict, val = list(dm.predict_dataloader()), next(iter(dm.val_dataloader()))
+    assert predict[0]["frames"].shape[0] == 3 and val["frames"].shape[0] == 2
+    keys = [k for b in predict for k in b["__key__"]]
+    assert sorted(keys) == sorted(_all_keys(frames_root))  # every sample once, none dropped
+
+
 def test_frames_unflatten_in_tile_order(frames_root):
     dm = ShardDataModule(data_dir=frames_root / "go", batch_size=1)
     batch = next(iter(dm.val_dataloader()))

@@ -38,6 +38,8 @@ data:
     data_dir: "${oc.env:VW_DATA,data}/robot"
     rollouts_per_task: 10
     rollouts_per_group: 24
-    rollouts_per_batch: 12
+    # rollouts stepped together: the AR generates a step for 24 envs in 417 ms against 254 ms for
+    # 12 (session 16, `benchmarks/robot_generate.py --batch-sizes 12 24 --threads 2`)
+    rollouts_per_batch: 24
     instruction_splits: [train, heldout]
     first_seed: 100000000

@@ -94,6 +94,9 @@ class ShardDataModule(L.LightningDataModule):
     Subclasses set ``sources`` (source name -> members to read), ``label_free`` and implement
     :meth:`decode` (raw decoded members -> dict of uint8 / integer tensors; float conversion is the
     LightningModule's job).
+
+    ``predict_batch_size`` sets the samples per batch of the predict (export) loader, ``None``:
+    ``batch_size``. An export does no backward pass, so it can take larger batches than a fit.
     """
 
     sources: ClassVar[dict[str, tuple[str, ...]]] = {"frames": ("frames.png",)}
@@ -112,6 +115,7 @@ class ShardDataModule(L.LightningDataModule):
         val_split: str = "val",
         test_split: str = "test",
         predict_split: str = "val",
+        predict_batch_size: int | None = None,
         seed: int = 0,
     ) -> None:
         super().__init__()
@@ -128,6 +132,7 @@ class ShardDataModule(L.LightningDataModule):
             val_split=val_split,
             test_split=test_split,
             predict_split=predict_split,
+            predict_batch_size=predict_batch_size,
             seed=seed,
         )
         for key, value in base.items():
@@ -210,8 +215,8 @@ class ShardDataModule(L.LightningDataModule):
             out[k] = sample[k]
         return out
 
-    def loader(self, split: str, train: bool) -> wds.WebLoader:
-        bs, workers = self.hparams.batch_size, self.hparams.num_workers
+    def loader(self, split: str, train: bool, batch_size: int | None = None) -> wds.WebLoader:
+        bs, workers = batch_size or self.hparams.batch_size, self.hparams.num_workers
         loader = wds.WebLoader(
             self.dataset(split, train),
             batch_size=bs,
@@ -256,4 +261,5 @@ class ShardDataModule(L.LightningDataModule):
         return self.loader(self.hparams.test_split, train=False)
 
     def predict_dataloader(self):
-        return self.loader(self.hparams.predict_split, train=False)
+        size = self.hparams.get("predict_batch_size")
+        return self.loader(self.hparams.predict_split, train=False, batch_size=size)

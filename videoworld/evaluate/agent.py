@@ -18,6 +18,10 @@ the rest of the codes and the next frame, each mapped by the IDM to move probabi
 pooled weighted by the AR's probability of their z^1 (renormalised over the k). The first
 proposal is the pooled distribution's most likely move; the candidates after an illegal one are
 its next most likely moves (up to ``max_retries``), not samples.
+
+``eye_guard`` (off by default) also refuses a candidate that fills one of the mover's own
+single-point eyes, as the random-legal player does. It is a Go rule of thumb written into the
+engine, not learned from video; a refused first proposal is not counted as illegal.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ import numpy as np
 import torch
 from einops import rearrange, repeat
 
+from videoworld.evaluate.players import own_eye
 from videoworld.go.board import BLACK, WHITE, Board, Move
 from videoworld.go.render import get_renderer, move_between, read_board
 
@@ -87,6 +92,7 @@ class VideoWorldAgent:
         ldm: Any | None = None,
         resample_pass: bool = True,
         branch: int = 0,
+        eye_guard: bool = False,
     ) -> None:
         if mover not in ("idm", "reader"):
             raise ValueError(f"mover must be 'idm' or 'reader', got {mover!r}")
@@ -104,6 +110,7 @@ class VideoWorldAgent:
             retry_top_k,
         )
         self.resample_pass = resample_pass
+        self.eye_guard = eye_guard
         if branch < 0 or (branch > 0 and mover != "idm"):
             raise ValueError(
                 f"branch must be >= 0 and needs mover 'idm' (move probabilities), got branch "
@@ -178,10 +185,12 @@ class VideoWorldAgent:
         frame = self.render(board)
         logits = self.propose(frame)["logits"][0]
         first = class_to_move(int(logits.argmax()), board.size)
-        stats = {"first_try_illegal": False, "first_try_pass": first is None, "retries": 0}
-        move = self._accept(first, board)
-        if move is None and first is not None:
-            stats["first_try_illegal"] = True
+        stats = {
+            "first_try_illegal": first is not None and not board.is_legal(first),
+            "first_try_pass": first is None,
+            "retries": 0,
+        }
+        move = self._accept(first, board)  # with eye_guard a legal eye-filling move is refused
         if move is None and self.max_retries > 0 and (first is not None or self.resample_pass):
             if self.branch:  # the pooled distribution's next most likely moves
                 ranked = logits.argsort(descending=True)[1 : 1 + self.max_retries].tolist()
@@ -201,8 +210,11 @@ class VideoWorldAgent:
         return move, stats
 
     def _accept(self, move: Move, board: Board) -> Move:
-        """``move`` when it is a legal stone, else ``None`` (a pass, or go on to the next)."""
-        return move if move is not None and board.is_legal(move) else None
+        """``move`` when it is a legal stone (with ``eye_guard``: not in one of the mover's own
+        single-point eyes), else ``None`` (a pass, or go on to the next)."""
+        if move is None or not board.is_legal(move):
+            return None
+        return None if self.eye_guard and own_eye(board, move, board.to_move) else move
 
 
 def eval_model_args(config: str | Path | None = None) -> dict[str, Any]:
@@ -234,6 +246,7 @@ class VideoWorldPlayer:
         threads: int = 1,
         ldm_ckpt: str | None = None,
         branch: int | None = None,
+        eye_guard: bool | None = None,
     ) -> None:
         """Unset arguments come from ``config`` (an eval YAML, default ``configs/eval.yaml``:
         its ``model.init_args``), whose paths follow ``$VW_RUNS`` (the main job's ``runs/go``)."""
@@ -245,6 +258,7 @@ class VideoWorldPlayer:
         if resample_pass is None:
             resample_pass = spec.get("resample_pass", True)
         branch = spec.get("branch", 0) if branch is None else branch
+        eye_guard = spec.get("eye_guard", False) if eye_guard is None else eye_guard
         from videoworld.ar.module import ARModule
 
         torch.set_num_threads(threads)
@@ -268,6 +282,7 @@ class VideoWorldPlayer:
             ldm=ldm,
             resample_pass=resample_pass,
             branch=branch,
+            eye_guard=eye_guard,
         )
         self.last_stats: dict[str, Any] = {}
 

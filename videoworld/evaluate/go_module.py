@@ -61,6 +61,9 @@ class GoEvalModule(L.LightningModule):
         branch: k > 0 pools the IDM's moves over the AR's k most likely first codes z^1 (each
             decoded greedily) instead of one greedy sample (:class:`VideoWorldAgent`); 0: greedy.
             VideoWorld only: the video-only AR generates no move code, and decodes greedily.
+        eye_guard: refuse a candidate that fills one of the mover's own single-point eyes (the
+            random player's rule; a Go rule of thumb, not learned from video: off by default).
+            The legal rate still counts only illegal first proposals.
         opponents: arena opponents of each agent, names from :data:`OPPONENTS`.
         ladder: extra reference pairings played among opponents (anchor the Elo scale).
         arena_workers: processes playing games in parallel.
@@ -77,6 +80,7 @@ class GoEvalModule(L.LightningModule):
         max_retries: int = 8,
         resample_pass: bool = True,
         branch: int = 0,
+        eye_guard: bool = False,
         opponents: tuple[str, ...] = ("random", "gnugo-l1", "gnugo-l5", "gnugo-l10"),
         ladder: tuple[tuple[str, str], ...] = (
             ("random", "gnugo-l1"),
@@ -114,6 +118,7 @@ class GoEvalModule(L.LightningModule):
                 "max_retries": hp.max_retries,
                 "resample_pass": hp.resample_pass,
                 "branch": hp.branch,
+                "eye_guard": hp.eye_guard,
                 "name": "videoworld",
             }
         }
@@ -144,6 +149,7 @@ class GoEvalModule(L.LightningModule):
                 ldm=ldm,
                 resample_pass=hp.resample_pass,
                 branch=hp.branch,
+                eye_guard=hp.eye_guard,
             )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
