@@ -58,8 +58,9 @@ data:
     data_dir: "${oc.env:VW_DATA,data}/robot"
     batch_size: 16
     # the export's clips per batch: each distinct frame of a batch is encoded once, and 128
-    # consecutive 10-frame clips share most frames (session 16, 2 threads: 3.85 against 5.12 ms
-    # per clip at 16, tokens of the 53,517 train clips in ~3.4 instead of ~4.6 min)
+    # consecutive 10-frame clips share most frames (session 16, 2 threads, a one-off profile of
+    # the predict loop: 3.85 against 5.12 ms per clip at 16; session 16's main job exported the
+    # 53,517 train clips in 3.2 min, session 15's at 16 in 5.2 on a slower machine)
     predict_batch_size: 128
     frames_per_clip: 2
     go_symmetry: false
