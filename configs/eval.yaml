@@ -30,9 +30,9 @@ model:
     branch: 8
     # eye_guard (session 16): refuse a candidate that fills one of the agent's own single-point
     # eyes, the random player's rule. A Go rule of thumb, not learned from video, so it is off.
-    # Against random (10 games, main job's checkpoints): 0 of 10 wins with it at max_retries 8,
-    # 0 of 10 with max_retries 81 alone, 7 of 20 with both (the agent then passes only when no
-    # legal non-eye move is left).
+    # Against random (main job's checkpoints, `benchmarks/go_choice.py random`): 0 of 10 wins
+    # with it at max_retries 8, 0 of 10 with max_retries 81 alone, 7 of 20 with both (the agent
+    # then passes only when no legal non-eye move is left).
     eye_guard: false
     opponents: [random, gnugo-l1, gnugo-l5, gnugo-l10]
     ladder: [[random, gnugo-l1], [gnugo-l1, gnugo-l10], [gnugo-l5, gnugo-l10]]
