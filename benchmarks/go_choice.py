@@ -33,7 +33,6 @@ def offline(positions: int, agents: list[str], threads: int, data_dir: Path) -> 
     from videoworld.evaluate.agent import VideoWorldPlayer, class_to_move
     from videoworld.evaluate.go_data import GoEvalData
     from videoworld.evaluate.go_metrics import MoveScores, board_of
-    from videoworld.go.render import move_between, read_board
     from videoworld.idm.reader import UNREADABLE, reader_moves
 
     torch.set_num_threads(threads)
@@ -60,21 +59,21 @@ def offline(positions: int, agents: list[str], threads: int, data_dir: Path) -> 
         ]
         for spec, agent in built.items():
             out = agent.propose(frames[:, 0])
+            drawn = reader_moves(frames[:, 0], (out["next_frame"].clamp(0, 1) * 255).round().byte())
             for i, (board, meta) in enumerate(zip(boards, batch["meta"])):
                 move = class_to_move(int(out["logits"][i].argmax()), board.size)
                 scores[spec].add(board, move, meta["oracle"], played[i])
                 if move is None or board.is_legal(move):
                     continue
                 cause = "occupied" if board.grid[move] != 0 else "ko or suicide"
-                img = (out["next_frame"][i].clamp(0, 1) * 255).round().byte()
-                before = read_board(frames[i, 0].permute(1, 2, 0).numpy()).grid
-                read = move_between(before, read_board(img.permute(1, 2, 0).numpy()).grid)
-                if read is None:
-                    frame = "no change"
-                elif read == "unknown":
+                read = int(drawn[i])
+                if read == UNREADABLE:
                     frame = "unreadable"
+                elif class_to_move(read, board.size) is None:
+                    frame = "no change"
                 else:
-                    frame = "a legal stone" if board.is_legal(read) else "an illegal stone"
+                    legal = board.is_legal(class_to_move(read, board.size))
+                    frame = "a legal stone" if legal else "an illegal stone"
                 causes[spec][f"{cause}, the frame shows {frame}"] += 1
         seen += len(boards)
         if seen >= positions:
