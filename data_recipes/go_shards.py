@@ -13,6 +13,9 @@ Splits are by game (:func:`videoworld.go.splits.split_games`: the test split is 
 ``--test-games`` smallest ids, val a seeded fraction of the rest). Positions with ``--colour`` to
 move are kept (default black, the paper's training pairs); ``--colour-swap`` adds, on train and
 val, the other colour's positions with the stone colours swapped so they read as Black to move.
+``--symmetries N`` renders every train game in N of the 8 board symmetries
+(:mod:`videoworld.go.augment`; the frames equal the pixel symmetry of the played game's, and
+``meta.json`` holds the moved moves and ``symmetry``); val and test stay as played.
 Train/val positions start at ``--min-train-move`` (default 0; set it to skip the random opening
 moves of self-play games as targets), test positions at ``--min-test-move``; test positions carry the oracle labels shipped in
 ``data_recipes/go/test_labels.json`` (made by :mod:`data_recipes.go_label`).
@@ -36,7 +39,7 @@ from sgfmill import common
 
 from data_recipes.go_label import DEFAULT_LABELS, clip_key
 from videoworld.data.shards import ShardSetWriter, write_shard
-from videoworld.go.augment import swap_colours_grid
+from videoworld.go.augment import NUM_SYMMETRIES, swap_colours_grid, symmetry_grid, symmetry_point
 from videoworld.go.board import other
 from videoworld.go.render import get_renderer
 from videoworld.go.sgf_io import GameRecord, load_games
@@ -71,26 +74,42 @@ def _swap_result(result: str) -> str:
 
 
 def game_samples(rec: GameRecord, split: str, params: dict, labels: dict | None) -> Iterator[dict]:
-    """All clips of one game for ``split`` (see the module docstring)."""
+    """All clips of one game for ``split`` (see the module docstring); on train, once per board
+    symmetry ``k < params["symmetries"]`` (keys of ``k > 0`` end in ``_s{k}``)."""
+    test = split == "test"
+    grids = np.stack([b.grid for b in rec.boards()])  # [n+1, N, N]
+    for k in range(params.get("symmetries", 1) if split == "train" else 1):
+        moves = [(c, symmetry_point(m, k, rec.size)) for c, m in rec.moves]
+        yield from _oriented_samples(rec, symmetry_grid(grids, k), moves, k, test, params, labels)
+
+
+def _oriented_samples(
+    rec: GameRecord,
+    grids: np.ndarray,
+    moves: list,
+    k: int,
+    test: bool,
+    params: dict,
+    labels: dict | None,
+) -> Iterator[dict]:
+    """The clips of one game whose boards are ``grids`` and moves ``moves`` (symmetry ``k``)."""
     H, colour = params["H"], params["colour"]
     renderer = get_renderer(params["image_size"], rec.size)
-    grids = np.stack([b.grid for b in rec.boards()])  # [n+1, N, N]
-    n = len(rec.moves)
-    test = split == "test"
+    n = len(moves)
     plies = positions(rec, colour, params["min_test_move"] if test else params["min_train_move"])
     jobs = [(p, False) for p in plies]
     if params["colour_swap"] and not test and colour != "both":
         start = params["min_train_move"]
-        jobs += [(p, True) for p in range(start, n) if not wanted(rec.moves[p][0], colour)]
+        jobs += [(p, True) for p in range(start, n) if not wanted(moves[p][0], colour)]
         jobs.sort()
     frames = {False: renderer.render_many(grids)}
     if any(s for _, s in jobs):
         frames[True] = renderer.render_many(swap_colours_grid(grids))
-    vertices = [_vertex(m) for _, m in rec.moves]
+    vertices = [_vertex(m) for _, m in moves]
     for p, swapped in jobs:
         idx = np.minimum(np.arange(p, p + H + 1), n)
         clip = rearrange(frames[swapped][idx], "t h w c -> h (t w) c")
-        to_move = rec.moves[p][0]
+        to_move = moves[p][0]
         key = clip_key(rec.game_id, p)
         meta = {
             "game_id": rec.game_id,
@@ -98,6 +117,7 @@ def game_samples(rec: GameRecord, split: str, params: dict, labels: dict | None)
             "source": rec.source,
             "to_move": other(to_move) if swapped else to_move,
             "colour_swapped": swapped,
+            "symmetry": k,
             "moves": vertices[p : p + H],
             "history": vertices[:p],
             "valid": int(min(H, n - p) + 1),
@@ -116,7 +136,11 @@ def game_samples(rec: GameRecord, split: str, params: dict, labels: dict | None)
                     "--test-games / --min-move / --colour (or pass --labels none)"
                 )
             meta["oracle"] = labels[key]
-        yield {"__key__": key, "frames.png": encode_png(clip), "meta.json": meta}
+        yield {
+            "__key__": f"{key}_s{k}" if k else key,
+            "frames.png": encode_png(clip),
+            "meta.json": meta,
+        }
 
 
 def _write_unit(job: tuple) -> tuple[str, int, int]:
@@ -141,9 +165,11 @@ def build(
     labels: Path | str | None = DEFAULT_LABELS,
     workers: int | None = None,
     max_games: int | None = None,
+    symmetries: int = 1,
 ) -> dict:
     """Write ``train`` / ``val`` / ``test`` shards of ``games`` under ``out``; returns a summary
-    (per split: games, samples, shards written and skipped)."""
+    (per split: games, samples, shards written and skipped). ``symmetries`` > 1 renders each
+    train game in that many of the 8 board symmetries (val and test stay as played)."""
     from multiprocessing import get_context
 
     from tqdm import tqdm
@@ -152,6 +178,10 @@ def build(
 
     if H < 1:
         raise ValueError(f"H must be >= 1 (frames after the first), got {H}")
+    if not 1 <= symmetries <= NUM_SYMMETRIES:
+        raise ValueError(
+            f"symmetries must be 1..{NUM_SYMMETRIES} (1: the games as played), got {symmetries}"
+        )
     out = Path(out) if out is not None else default_out()
     records, report = load_games(games)
     if max_games is not None:
@@ -193,6 +223,7 @@ def build(
         min_test_move=min_test_move,
         min_train_move=min_train_move,
         labels=str(labels),
+        symmetries=symmetries,
     )
     writers = {s: ShardSetWriter(out / s, RECIPE, RECIPE_VERSION) for s in SPLITS}
     jobs = []
@@ -252,6 +283,7 @@ def build(
             num_games=len(splits[split]),
             dropped_duplicate_games=dropped[split],
             max_games=max_games,
+            **({"symmetries": symmetries} if symmetries > 1 and split == "train" else {}),
             game_ids=splits[split],
             oracle_labels=str(labels) if split == "test" and label_map is not None else None,
             padding="clips with fewer than H later frames repeat the last frame; meta.valid "
@@ -290,6 +322,12 @@ def main(argv: Sequence[str] | None = None) -> dict:
     p.add_argument("--labels", default=str(DEFAULT_LABELS), help="oracle labels JSON or 'none'")
     p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     p.add_argument("--max-games", type=int, default=None, help="use only the first N games by id")
+    p.add_argument(
+        "--symmetries",
+        type=int,
+        default=1,
+        help="render each train game in this many of the 8 board symmetries (1: as played)",
+    )
     args = p.parse_args(argv)
     summary = build(
         args.games,
@@ -307,6 +345,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         args.labels,
         args.workers,
         args.max_games,
+        args.symmetries,
     )
     print(json.dumps(summary), file=sys.stderr)
     return summary

@@ -145,6 +145,38 @@ def test_colour_swap_and_both_colours(games, tmp_path):
     assert np.array_equal(g1 == 1, g2 == 2) and np.array_equal(g1 == 2, g2 == 1)
 
 
+def test_symmetries_render_each_train_game_in_every_orientation(games, tmp_path):
+    from sgfmill.common import move_from_vertex
+
+    from videoworld.go.augment import symmetry_clip, symmetry_point
+
+    def parse_vertex(v):
+        return move_from_vertex(v, 9)
+
+    kw = dict(H=2, test_games=2, val_fraction=0.2, games_per_shard=4, labels=None, workers=1)
+    go_shards.build(games / "games", tmp_path / "plain", **kw)
+    go_shards.build(games / "games", tmp_path / "sym", symmetries=8, **kw)
+    plain = {s["__key__"]: s for s in read_split(tmp_path / "plain" / "train")}
+    sym = {s["__key__"]: s for s in read_split(tmp_path / "sym" / "train")}
+    assert (
+        len(sym) == 8 * len(plain) and read_manifest(tmp_path / "sym" / "train")["symmetries"] == 8
+    )
+    for key, s in sym.items():
+        base, _, k = key.partition("_s")
+        k = int(k or 0)
+        src = plain[base]
+        assert s["meta.json"]["symmetry"] == k and s["meta.json"]["ply"] == src["meta.json"]["ply"]
+        assert np.array_equal(s["frames.png"], symmetry_clip(src["frames.png"], k))
+        moved = [symmetry_point(parse_vertex(v), k) for v in src["meta.json"]["moves"]]
+        assert [parse_vertex(v) for v in s["meta.json"]["moves"]] == moved
+    for split in ("val", "test"):  # held-out splits stay as played
+        a, b = read_split(tmp_path / "plain" / split), read_split(tmp_path / "sym" / split)
+        assert [x["__key__"] for x in a] == [x["__key__"] for x in b]
+        assert "symmetries" not in read_manifest(tmp_path / "sym" / split)
+    with pytest.raises(ValueError, match="symmetries must be 1..8"):
+        go_shards.build(games / "games", tmp_path / "bad", symmetries=9, **kw)
+
+
 def test_min_train_move_max_games_and_stats_of_a_dataset(games, tmp_path):
     frames = tmp_path / "frames"
     go_shards.build(
