@@ -2,7 +2,8 @@
 
 Two measurements on the main job's checkpoints (``configs/eval.yaml``'s paths, ``$VW_RUNS``):
 
-``offline``: for each agent setting (``mover[:branch]``, e.g. ``idm``, ``idm:0``, ``reader:0``)
+``offline``: for each agent setting (``mover[:branch[:symmetries]]``, e.g. ``idm``, ``idm:0``,
+``reader:0``, ``idm:8:8``)
 the eval's offline metrics (:class:`~videoworld.evaluate.go_metrics.MoveScores`) on the first
 ``--positions`` test positions, and where its illegal first proposals come from: the point is
 occupied, or it is a ko / suicide, and what the pixel reader reads off the same generated frame
@@ -38,13 +39,18 @@ def offline(positions: int, agents: list[str], threads: int, data_dir: Path) -> 
     torch.set_num_threads(threads)
     built = {}
     for spec in agents:
-        mover, _, branch = spec.partition(":")
+        mover, _, rest = spec.partition(":")
+        branch, _, symmetries = rest.partition(":")
         player = VideoWorldPlayer(
-            mover=mover, branch=int(branch) if branch else None, threads=threads
+            mover=mover,
+            branch=int(branch) if branch else None,
+            symmetries=int(symmetries) if symmetries else None,
+            threads=threads,
         )
         built[spec] = player.agent
     scores = {s: MoveScores() for s in agents}
     causes = {s: Counter() for s in agents}
+    seconds = Counter()
     data = GoEvalData(data_dir=data_dir, batch_size=32, max_positions=positions)
     data.setup("test")
     loader = data.test_dataloader()
@@ -58,7 +64,9 @@ def offline(positions: int, agents: list[str], threads: int, data_dir: Path) -> 
             for b, c in zip(boards, reader_moves(frames[:, 0], frames[:, 1]).tolist())
         ]
         for spec, agent in built.items():
+            start = time.perf_counter()
             out = agent.propose(frames[:, 0])
+            seconds[spec] += time.perf_counter() - start
             drawn = reader_moves(frames[:, 0], (out["next_frame"].clamp(0, 1) * 255).round().byte())
             for i, (board, meta) in enumerate(zip(boards, batch["meta"])):
                 move = class_to_move(int(out["logits"][i].argmax()), board.size)
@@ -80,7 +88,8 @@ def offline(positions: int, agents: list[str], threads: int, data_dir: Path) -> 
             break
     for spec in agents:
         vals = {k: round(float(v), 2) for k, v in scores[spec].as_dict().items()}
-        print(f"{spec}: {vals}")
+        per = 1e3 * seconds[spec] / max(scores[spec].n, 1)
+        print(f"{spec}: {vals}, {per:.0f} ms a position (batches of 32)")
         for cause, n in sorted(causes[spec].items(), key=lambda kv: -kv[1]):
             print(f"  illegal first proposals, {cause}: {n}")
 

@@ -34,6 +34,16 @@ model:
     # with it at max_retries 8, 0 of 10 with max_retries 81 alone, 7 of 20 with both (the agent
     # then passes only when no legal non-eye move is left).
     eye_guard: false
+    # symmetries (session 18): average each move's probabilities over the first n of the board's
+    # 8 symmetries (the frame turned in pixels, each copy through AR and IDM, mapped back; a
+    # test-time ensemble, no labels). First 256 test positions, main job's checkpoints
+    # (`benchmarks/go_choice.py offline`): branch 8 with 8 symmetries: legal 90.6 -> 98.4%,
+    # Best-Action 10.2 -> 13.3%, Action-Value 16.6 -> 24.1%; branch 2 with 8: 97.7 / 15.2 / 21.1%
+    # at 2.5x the time a position. Against random it still wins 0 of 20. Off here: the video-only
+    # agent would pay it too (8 rows a move instead of 1: 120 against 22 ms on one thread), and
+    # the agents' games already take 1440 of the arena's 1591 game-seconds; the main job would
+    # run past its hour (an estimate: not run).
+    symmetries: 1
     opponents: [random, gnugo-l1, gnugo-l5, gnugo-l10]
     ladder: [[random, gnugo-l1], [gnugo-l1, gnugo-l10], [gnugo-l5, gnugo-l10]]
     arena_workers: 2

@@ -5,9 +5,10 @@ The AR and IDM are replaced by scripted proposals here so that every branch is r
 
 from __future__ import annotations
 
+import pytest
 import torch
 
-from videoworld.evaluate.agent import PASS, VideoWorldAgent, move_to_class
+from videoworld.evaluate.agent import PASS, VideoWorldAgent, move_to_class, symmetry_classes
 from videoworld.go.board import Board
 
 
@@ -114,3 +115,37 @@ def test_eye_guard_refuses_filling_an_own_eye_without_calling_it_illegal():
     assert not stats["first_try_illegal"]  # the legal rate counts only illegal proposals
     # a point beside its stones that is not an eye is played
     assert ScriptedAgent([(0, 2)], 2, True, eye_guard=True).choose(board)[0] == (0, 2)
+
+
+def test_symmetries_map_each_copys_moves_back_to_the_played_board():
+    """``symmetries`` 8 on real rendered frames, with a proposal rule that is not symmetric
+    ("the point right of the one stone", read off each turned frame): mapped back to the board
+    as played, the 8 copies name the stone's 4 neighbours twice each. A copy mapped the wrong
+    way round would land off them."""
+    from videoworld.go.render import get_renderer, read_board
+
+    agent = VideoWorldAgent.__new__(VideoWorldAgent)
+    agent.symmetries = 8
+    agent._sym_perm = torch.stack([symmetry_classes(k) for k in range(8)])
+
+    def right_of_stone(frames, temperature=0.0, top_k=0):
+        logits = torch.full((frames.shape[0], PASS + 1), -1e9)
+        for i, frame in enumerate(frames):
+            stones = (read_board(frame.permute(1, 2, 0).numpy()).grid != 0).nonzero()
+            ((r, c),) = zip(*stones)
+            logits[i, move_to_class((int(r), int(c) + 1))] = 0.0
+        return {"logits": logits, "next_frame": frames.float() / 255, "codes": None}
+
+    agent._propose = right_of_stone
+    board = Board(9)
+    board.play((2, 5))
+    img = get_renderer(64, 9).render(board.grid)
+    frames = torch.from_numpy(img).permute(2, 0, 1)[None].contiguous()
+    out = agent.propose(frames)
+    probs = out["logits"].exp()[0]
+    neighbours = [move_to_class(m) for m in [(1, 5), (3, 5), (2, 4), (2, 6)]]
+    torch.testing.assert_close(probs[neighbours], torch.full((4,), 0.25))
+    assert float(probs.sum()) == pytest.approx(1.0, abs=1e-6)
+    assert torch.equal(out["next_frame"], frames.float() / 255)  # the unturned copy's frame
+    with pytest.raises(ValueError, match="symmetries must be 1"):
+        VideoWorldAgent(None, symmetries=9)

@@ -304,3 +304,25 @@ def test_optimiser_warms_up_decays_and_spares_vectors_from_weight_decay():
     assert factor[0] == pytest.approx(0.1) and factor[9] == pytest.approx(1.0)
     assert all(a >= b for a, b in zip(factor[10:], factor[11:]))
     assert factor[110] == pytest.approx(0.1) and factor[119] == pytest.approx(0.1)
+
+
+def test_speculative_mends_rows_that_disagree_at_different_slots_together():
+    """A batch whose rows each miss the draft at a different slot: each row's own first
+    disagreement is mended in the same forward call, so it takes a few calls, not one per row
+    (the cut at the batch's first disagreement alone would need one call per row)."""
+    vocab = Vocab(frame_vocab=20, code_vocab=10)
+    layout = GoLayout(vocab, H=3, tokens_per_frame=16, predict="codes+video")
+    net = _net(vocab.size)
+    xt = torch.randint(0, 20, (8, 4, 4))
+    prefix = layout.prefix(xt.flatten(1))
+    template = layout.template()
+    plain = generate(net, prefix, template)
+    draft = plain.clone()
+    frame_slots = (layout.draft(xt)[0] >= 0).nonzero().squeeze(1)
+    for row in range(8):  # row r's guess is wrong at the r-th frame slot only
+        s = int(frame_slots[2 * row])
+        draft[row, s] = (draft[row, s] - NUM_SPECIALS + 1) % 20 + NUM_SPECIALS
+    calls = []
+    net.register_forward_hook(lambda *_: calls.append(1))
+    assert torch.equal(generate(net, prefix, template, draft=draft), plain)
+    assert len(calls) <= 4, f"{len(calls)} forward calls for 8 rows wrong at 8 slots"

@@ -118,3 +118,34 @@ def test_branch_pools_the_top_codes_into_move_probabilities(smoke_pipeline):
     assert torch.equal(out[4]["next_frame"], out[0]["next_frame"])  # the top branch's frame
     move, stats = agents[4].choose(board)
     assert move is None or board.is_legal(move)
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_symmetry_ensemble_does_not_depend_on_the_boards_orientation(smoke_pipeline):
+    """``symmetries`` 8 on the smoke chain's checkpoints averages over the whole group of the
+    board's symmetries, so turning the board first turns the move distribution with it (the
+    unensembled smoke model does not have that property)."""
+    import torch
+
+    from videoworld.evaluate.agent import VideoWorldPlayer, symmetry_classes
+    from videoworld.go.augment import symmetry_grid
+    from videoworld.go.board import Board
+
+    runs = smoke_pipeline["runs"]
+    ckpts = dict(ar_ckpt=str(runs / "ar/checkpoints/best.ckpt"), config="configs/smoke/eval.yaml")
+    ckpts.update(idm_ckpt=str(runs / "idm/checkpoints/best.ckpt"), branch=2)
+    board = Board(9)
+    for move in [(2, 2), (6, 5), (2, 6)]:
+        board.play(move)
+    turned = Board.from_grid(symmetry_grid(board.grid, 1), to_move=board.to_move)
+    for n in (1, 8):
+        agent = VideoWorldPlayer(**ckpts, symmetries=n).agent
+        here = agent.propose(agent.render(board))["logits"].exp()[0]
+        there = agent.propose(agent.render(turned))["logits"].exp()[0]
+        if n == 8:
+            torch.testing.assert_close(there[symmetry_classes(1)], here, atol=1e-5, rtol=1e-4)
+            move, _ = agent.choose(board)
+            assert move is None or board.is_legal(move)
+        else:  # the check above can fail: without the ensemble the orientation shows
+            assert not torch.allclose(there[symmetry_classes(1)], here, atol=1e-3)

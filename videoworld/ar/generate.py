@@ -11,7 +11,9 @@ Greedy decoding can also take a *draft* (speculative decoding with a guess inste
 model): for Go the guess for the next frame is the current frame, which a move changes in a few
 tokens only. A run of drafted slots is fed in one forward call; the greedy choices are checked
 against the draft and the cache is rolled back to the first disagreement, so the result is the
-greedy result, in one forward call per disagreement instead of one per slot.
+greedy result. Each row's greedy id at its own first disagreement replaces its guess there, so
+rows of a batch that disagree at different slots are mended in the same forward calls: about one
+call per disagreement *within a row*, not one per disagreement anywhere in the batch.
 
 :func:`branch_first_free` enumerates instead of sampling: it takes the k most likely ids of the
 first free slot (for Go, the first code z^1, which names the move) with their log-probabilities,
@@ -156,17 +158,26 @@ def _generate_drafted(
         base = cache.pos
         hidden = model(torch.cat([out[:, m : m + 1], guess[:, m + 1 : end]], 1), cache, words)
         m += 1
-        nxt = hidden[:, 0]
-        for k in range(1, end - m + 1):  # hidden[:, k - 1] predicts slot m + k - 1
-            s = m + k - 1
-            tok = _greedy(model, hidden[:, k - 1], template[s])
-            if not torch.equal(tok, guess[:, s]):
-                cache.pos = base + k  # drop the wrong guess at slot s and after it
-                nxt = hidden[:, k - 1]
-                m = s
-                break
-            out[:, s] = tok
-            nxt = hidden[:, k]
-        else:
-            m = end
+        if end == m:
+            nxt = hidden[:, 0]
+            continue
+        # hidden[:, k] predicts slot m + k: the greedy ids of the whole run at once
+        pred = torch.stack(
+            [_greedy(model, hidden[:, k], template[m + k]) for k in range(end - m)], 1
+        )
+        wrong = pred != guess[:, m:end]  # [B, run]
+        rows = wrong.any(1).nonzero().squeeze(1)
+        if not len(rows):
+            out[:, m:end] = pred
+            nxt, m = hidden[:, -1], end
+            continue
+        # each row's first wrong slot: its prediction there saw only right ids before it, so it
+        # is that row's greedy id and becomes its guess; the draft after it stays. The rows'
+        # disagreements at different slots are thus mended in the same forward calls.
+        at = wrong[rows].float().argmax(1)
+        guess[rows, m + at] = pred[rows, at]
+        first = int(at.min())  # the batch's first wrong slot: drop it and what follows it
+        out[:, m : m + first] = pred[:, :first]
+        cache.pos = base + first + 1
+        nxt, m = hidden[:, first], m + first
     return out

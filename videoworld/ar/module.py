@@ -38,6 +38,12 @@ from videoworld.ar.vocab import (
 )
 
 LDM_MODES = ("codes", "none")
+# Go: check x_t's tokens as the guess for x_{t+1} only up to this many decoded rows (boards x
+# branches). Past it the forward calls are no longer overhead-bound, and a block costs about
+# what the slot-by-slot steps it saves cost (main job's AR, one thread, with the guess against
+# without: 42 / 160 ms at 1 board, 200 / 210 at 8, 914 / 555 at 32; docs/BENCHMARKS.md, "AR
+# transformer", session 18).
+SPECULATIVE_MAX_ROWS = 8
 DEFAULT_MODEL, DEFAULT_LAYOUT, DEFAULT_OPTIM = TransformerConfig(), LayoutConfig(), OptimConfig()
 
 
@@ -263,7 +269,7 @@ class ARModule(L.LightningModule):
         generator: torch.Generator | None = None,
         use_cache: bool = True,
         decode: bool = True,
-        speculative: bool = True,
+        speculative: bool | None = None,
         branch: int = 0,
     ) -> dict[str, torch.Tensor]:
         """One Go move from boards ``tokens_xt`` [B, h, w] -> ``codes`` [B, H] (unless
@@ -271,8 +277,9 @@ class ARModule(L.LightningModule):
         tokenizer, ``next_frame`` [B, 3, S, S] in [0, 1]. Greedy by default; ``temperature`` > 0
         samples, optionally from the ``top_k`` most likely ids. ``speculative`` (greedy with the
         cache only): check x_t's tokens as the guess for x_{t+1} in blocks (same output, fewer
-        forward calls). ``branch`` k > 0: the k most likely ids of the first generated slot
-        (z^1, the move, with codes; else the next frame's first token), each continued greedily:
+        forward calls); ``None``: only when at most ``SPECULATIVE_MAX_ROWS`` rows are decoded.
+        ``branch`` k > 0: the k most likely ids of the first generated slot (z^1, the move, with
+        codes; else the next frame's first token), each continued greedily:
         every output has B * k rows (row ``b * k + i``: board b's i-th branch), and
         ``branch_logprob`` [B, k] holds the branches' log-probabilities."""
         if self.cfg.domain != "go":
@@ -282,6 +289,8 @@ class ARModule(L.LightningModule):
         was_training = self.training
         self.eval()
         prefix = self.layout.prefix(rearrange(tokens_xt.to(self.device).long(), "b h w -> b (h w)"))
+        if speculative is None:
+            speculative = tokens_xt.shape[0] * max(branch, 1) <= SPECULATIVE_MAX_ROWS
         greedy_cached = speculative and temperature <= 0 and use_cache  # where a guess is used
         draft = self.layout.draft(tokens_xt.to(self.device)) if greedy_cached else None
         template, head, logprob = self.template, None, None
@@ -293,7 +302,8 @@ class ARModule(L.LightningModule):
             head, logprob, filled = branch_first_free(self.net, prefix, template, branch)
             prefix = torch.cat([prefix.repeat_interleave(branch, 0), head], dim=1)
             template = template[filled:]
-            draft = None  # the branches leave x_t at different slots: a shared check saves nothing
+            if draft is not None:  # each branch's guess for the slots after its head
+                draft = draft.repeat_interleave(branch, 0)[:, filled:]
         out = generate(
             self.net,
             prefix,

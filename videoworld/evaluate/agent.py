@@ -22,6 +22,14 @@ its next most likely moves (up to ``max_retries``), not samples.
 ``eye_guard`` (off by default) also refuses a candidate that fills one of the mover's own
 single-point eyes, as the random-legal player does. It is a Go rule of thumb written into the
 engine, not learned from video; a refused first proposal is not counted as illegal.
+
+``symmetries`` n > 1 (off by default) averages the move probabilities over the first n of the
+board's 8 symmetries (:mod:`videoworld.go.augment`): the frame is turned or mirrored in pixels,
+each copy goes through the whole pipeline in one batch, and each copy's move probabilities are
+mapped back to the board as played before they are averaged. Go does not change under these
+symmetries, so it is a test-time ensemble of the same model (AlphaGo Zero averages its
+evaluations the same way); it reads no labels. The generated frame and codes returned are the
+unturned copy's.
 """
 
 from __future__ import annotations
@@ -35,6 +43,7 @@ import torch
 from einops import rearrange, repeat
 
 from videoworld.evaluate.players import own_eye
+from videoworld.go.augment import NUM_SYMMETRIES, symmetry_frames, symmetry_point
 from videoworld.go.board import BLACK, WHITE, Board, Move
 from videoworld.go.render import get_renderer, move_between, read_board
 
@@ -47,6 +56,12 @@ def class_to_move(index: int, size: int = 9) -> Move:
 
 def move_to_class(move: Move, size: int = 9) -> int:
     return size * size if move is None else move[0] * size + move[1]
+
+
+def symmetry_classes(k: int, size: int = 9) -> torch.Tensor:
+    """``perm[c]``: the move class that symmetry ``k`` sends class ``c`` to (a pass stays one)."""
+    points = [class_to_move(c, size) for c in range(size * size + 1)]
+    return torch.tensor([move_to_class(symmetry_point(p, k, size), size) for p in points])
 
 
 def as_black(grid: np.ndarray, to_move: str) -> np.ndarray:
@@ -93,7 +108,15 @@ class VideoWorldAgent:
         resample_pass: bool = True,
         branch: int = 0,
         eye_guard: bool = False,
+        symmetries: int = 1,
     ) -> None:
+        if not 1 <= symmetries <= NUM_SYMMETRIES:
+            raise ValueError(
+                f"symmetries must be 1 (off) to {NUM_SYMMETRIES} (all of the board's), got "
+                f"{symmetries}"
+            )
+        self.symmetries = symmetries
+        self._sym_perm = torch.stack([symmetry_classes(k) for k in range(symmetries)])
         if mover not in ("idm", "reader"):
             raise ValueError(f"mover must be 'idm' or 'reader', got {mover!r}")
         if mover == "idm" and idm is None:
@@ -134,7 +157,30 @@ class VideoWorldAgent:
     ) -> dict[str, torch.Tensor]:
         """Frames uint8 [B, 3, S, S] of Black-to-move boards -> move ``logits`` [B, 82] (or reader
         moves as one-hot), the generated ``next_frame`` and ``codes`` (with ``branch``: the log
-        of the pooled move probabilities, and the most likely branch's frame and codes)."""
+        of the pooled move probabilities, and the most likely branch's frame and codes; with
+        ``symmetries``: the log of the move probabilities averaged over the turned copies)."""
+        n = self.symmetries
+        if n == 1:
+            return self._propose(frames, temperature, top_k)
+        hwc = rearrange(frames, "b c y x -> b y x c").numpy()
+        turned = np.stack([symmetry_frames(hwc, k) for k in range(n)])  # [n, B, S, S, 3]
+        batch = torch.from_numpy(rearrange(turned, "n b y x c -> (n b) c y x")).contiguous()
+        out = self._propose(batch, temperature, top_k)
+        probs = rearrange(torch.softmax(out["logits"].float(), -1), "(n b) m -> n b m", n=n)
+        # copy k's probability of the point that symmetry k sends class c to is class c's
+        back = torch.stack([probs[k][:, self._sym_perm[k]] for k in range(n)])
+        b = frames.shape[0]
+        codes = out["codes"]
+        return {
+            "logits": back.mean(0).clamp_min(1e-12).log(),
+            "next_frame": out["next_frame"][:b],
+            "codes": None if codes is None else codes[:b],
+        }
+
+    def _propose(
+        self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0
+    ) -> dict[str, torch.Tensor]:
+        """:meth:`propose` for one orientation of each board."""
         tokens = self.tokenizer.encode(frames)
         k = self.branch if temperature <= 0 else 0
         gen = self.ar.generate_move(
@@ -247,6 +293,7 @@ class VideoWorldPlayer:
         ldm_ckpt: str | None = None,
         branch: int | None = None,
         eye_guard: bool | None = None,
+        symmetries: int | None = None,
     ) -> None:
         """Unset arguments come from ``config`` (an eval YAML, default ``configs/eval.yaml``:
         its ``model.init_args``), whose paths follow ``$VW_RUNS`` (the main job's ``runs/go``)."""
@@ -259,6 +306,7 @@ class VideoWorldPlayer:
             resample_pass = spec.get("resample_pass", True)
         branch = spec.get("branch", 0) if branch is None else branch
         eye_guard = spec.get("eye_guard", False) if eye_guard is None else eye_guard
+        symmetries = spec.get("symmetries", 1) if symmetries is None else symmetries
         from videoworld.ar.module import ARModule
 
         torch.set_num_threads(threads)
@@ -283,6 +331,7 @@ class VideoWorldPlayer:
             resample_pass=resample_pass,
             branch=branch,
             eye_guard=eye_guard,
+            symmetries=symmetries,
         )
         self.last_stats: dict[str, Any] = {}
 

@@ -64,6 +64,8 @@ class GoEvalModule(L.LightningModule):
         eye_guard: refuse a candidate that fills one of the mover's own single-point eyes (the
             random player's rule; a Go rule of thumb, not learned from video: off by default).
             The legal rate still counts only illegal first proposals.
+        symmetries: n > 1 averages each move's probabilities over the first n of the board's 8
+            symmetries (a test-time ensemble, n times the generation per move); 1: off.
         opponents: arena opponents of each agent, names from :data:`OPPONENTS`.
         ladder: extra reference pairings played among opponents (anchor the Elo scale).
         arena_workers: processes playing games in parallel.
@@ -81,6 +83,7 @@ class GoEvalModule(L.LightningModule):
         resample_pass: bool = True,
         branch: int = 0,
         eye_guard: bool = False,
+        symmetries: int = 1,
         opponents: tuple[str, ...] = ("random", "gnugo-l1", "gnugo-l5", "gnugo-l10"),
         ladder: tuple[tuple[str, str], ...] = (
             ("random", "gnugo-l1"),
@@ -119,6 +122,7 @@ class GoEvalModule(L.LightningModule):
                 "resample_pass": hp.resample_pass,
                 "branch": hp.branch,
                 "eye_guard": hp.eye_guard,
+                "symmetries": hp.symmetries,
                 "name": "videoworld",
             }
         }
@@ -150,6 +154,7 @@ class GoEvalModule(L.LightningModule):
                 resample_pass=hp.resample_pass,
                 branch=hp.branch,
                 eye_guard=hp.eye_guard,
+                symmetries=hp.symmetries,
             )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
