@@ -26,8 +26,9 @@ model:
     # 721 test positions (one thread): legal 80.2 -> 90.6%, Best-Action 9.4 -> 10.3%,
     # Action-Value 12.8 -> 16.4%, passes 25.8 -> 19.6% against greedy (branch 0); branch 16 gives
     # the same (90.7 / 10.4%). Against random it changes nothing (0 and 1 of 10 wins). The
-    # video-only agent has no move code to branch on and stays greedy.
-    branch: 8
+    # video-only agent has no move code to branch on and stays greedy. Off since session 18:
+    # the symmetries below pool 8 copies at the same cost and do better.
+    branch: 0
     # eye_guard (session 16): refuse a candidate that fills one of the agent's own single-point
     # eyes, the random player's rule. A Go rule of thumb, not learned from video, so it is off.
     # Against random (main job's checkpoints, `benchmarks/go_choice.py random`): 0 of 10 wins
@@ -36,14 +37,16 @@ model:
     eye_guard: false
     # symmetries (session 18): average each move's probabilities over the first n of the board's
     # 8 symmetries (the frame turned in pixels, each copy through AR and IDM, mapped back; a
-    # test-time ensemble, no labels). First 256 test positions, main job's checkpoints
-    # (`benchmarks/go_choice.py offline`): branch 8 with 8 symmetries: legal 90.6 -> 98.4%,
-    # Best-Action 10.2 -> 13.3%, Action-Value 16.6 -> 24.1%; branch 2 with 8: 97.7 / 15.2 / 21.1%
-    # at 2.5x the time a position. Against random it still wins 0 of 20. Off here: the video-only
-    # agent would pay it too (8 rows a move instead of 1: 120 against 22 ms on one thread), and
-    # the agents' games already take 1440 of the arena's 1591 game-seconds; the main job would
-    # run past its hour (an estimate: not run).
-    symmetries: 1
+    # test-time ensemble, no labels); the retries are the averaged ranking's next moves. The
+    # eval stage on the same main-job checkpoints (`runs/go` of this checkout), branch 0 with 8
+    # symmetries against branch 8 alone: VideoWorld legal 90.6 -> 95.4%, Best-Action 10.3 ->
+    # 12.1%, Action-Value 16.4 -> 18.1%, legal in games 55.2 -> 67.0%; video-only legal 94.0 ->
+    # 99.3%, Best-Action 8.9 -> 8.2%; still no game won. The stage took 14.6 min (15.8 before, from
+    # its files' times; likely because the video-only agent no longer samples 8 retries for each
+    # proposed pass). Branch 8 with 8
+    # symmetries does better offline (98.4% legal on the first 256 positions) but costs 9.5x the
+    # time a position (docs/BENCHMARKS.md, "Go main job", session 18).
+    symmetries: 8
     opponents: [random, gnugo-l1, gnugo-l5, gnugo-l10]
     ladder: [[random, gnugo-l1], [gnugo-l1, gnugo-l10], [gnugo-l5, gnugo-l10]]
     arena_workers: 2

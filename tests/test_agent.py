@@ -21,6 +21,7 @@ class ScriptedAgent(VideoWorldAgent):
         self.proposals, self.calls = [move_to_class(m) for m in proposals], []
         self.max_retries, self.retry_temperature, self.retry_top_k = max_retries, 1.0, 0
         self.resample_pass, self.branch, self.eye_guard = resample_pass, 0, eye_guard
+        self.symmetries, self.mover = 1, "idm"
 
     def render(self, board: Board) -> torch.Tensor:
         return torch.zeros(1, 3, 8, 8, dtype=torch.uint8)
@@ -74,11 +75,13 @@ def test_passes_when_no_candidate_is_a_legal_stone():
     assert move is None and stats["first_try_illegal"] and stats["retries"] == 2
 
 
-def test_branch_retries_the_next_most_likely_moves_without_sampling():
-    """With ``branch`` the candidates after an illegal first move are the pooled distribution's
-    next most likely moves (a pass among them is skipped), and nothing is sampled."""
+@pytest.mark.parametrize("branch, symmetries", [(4, 1), (0, 8)])
+def test_pooled_retries_are_the_next_most_likely_moves_without_sampling(branch, symmetries):
+    """With ``branch`` or ``symmetries`` the candidates after an illegal first move are the
+    pooled distribution's next most likely moves (a pass among them is skipped), and nothing is
+    sampled."""
     agent = ScriptedAgent([], max_retries=3, resample_pass=True)
-    agent.branch = 4
+    agent.branch, agent.symmetries = branch, symmetries
     ranked = [(4, 4), None, (3, 3), (0, 0)]
 
     def propose(frames, temperature=0.0, top_k=0):

@@ -28,8 +28,9 @@ board's 8 symmetries (:mod:`videoworld.go.augment`): the frame is turned or mirr
 each copy goes through the whole pipeline in one batch, and each copy's move probabilities are
 mapped back to the board as played before they are averaged. Go does not change under these
 symmetries, so it is a test-time ensemble of the same model (AlphaGo Zero averages its
-evaluations the same way); it reads no labels. The generated frame and codes returned are the
-unturned copy's.
+evaluations the same way); it reads no labels. As with ``branch``, the candidates after an
+illegal first proposal are then the averaged distribution's next most likely moves, not new
+samples (with the IDM; the reader's one-hot votes rank only the moves some copy read). The generated frame and codes returned are the unturned copy's.
 """
 
 from __future__ import annotations
@@ -238,7 +239,8 @@ class VideoWorldAgent:
         }
         move = self._accept(first, board)  # with eye_guard a legal eye-filling move is refused
         if move is None and self.max_retries > 0 and (first is not None or self.resample_pass):
-            if self.branch:  # the pooled distribution's next most likely moves
+            pooled = self.branch or (self.symmetries > 1 and self.mover == "idm")
+            if pooled:  # the pooled distribution's next most likely moves
                 ranked = logits.argsort(descending=True)[1 : 1 + self.max_retries].tolist()
             else:
                 batch = frame.expand(self.max_retries, -1, -1, -1)

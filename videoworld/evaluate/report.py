@@ -146,7 +146,8 @@ def write_go_report(results: dict, strip: list[torch.Tensor], path: Path) -> Pat
         "Game move %: the share of test positions where the agent's move is the one played in the "
         "game (read off the true next frame), i.e. the IDM's accuracy given the AR's generated "
         "frame and codes. Pass %: the share of its offline first proposals that are a pass "
-        "(greedy, or with `branch` the most likely move pooled over the AR's top move codes). In "
+        "(greedy, or the most likely move pooled over the AR's top move codes with `branch` and "
+        "over the board's symmetries with `symmetries`). In "
         "games a proposed pass is resampled like an illegal move (`resample_pass`), so the agent "
         "passes only when none of its candidates is a legal stone.",
         "",
