@@ -319,7 +319,7 @@ def test_speculative_mends_rows_that_disagree_at_different_slots_together():
     plain = generate(net, prefix, template)
     draft = plain.clone()
     frame_slots = (layout.draft(xt)[0] >= 0).nonzero().squeeze(1)
-    for row in range(8):  # row r's guess is wrong at the r-th frame slot only
+    for row in range(8):  # row r's guess is wrong at frame slot 2r only
         s = int(frame_slots[2 * row])
         draft[row, s] = (draft[row, s] - NUM_SPECIALS + 1) % 20 + NUM_SPECIALS
     calls = []
