@@ -77,19 +77,29 @@ def test_generate_with_cache_equals_recompute():
     assert torch.equal(a, b)
 
 
+def _greedy_go_batch(rows: int):
+    """A tiny Go layout and net, ``rows`` random boards x_t and their greedy generation."""
+    vocab = Vocab(frame_vocab=20, code_vocab=10)
+    layout = GoLayout(vocab, H=3, tokens_per_frame=16, predict="codes+video")
+    net = _net(vocab.size)
+    xt = torch.randint(0, 20, (rows, 4, 4))
+    prefix = layout.prefix(xt.flatten(1))
+    template = layout.template()
+    return layout, net, xt, prefix, template, generate(net, prefix, template)
+
+
+def _other_frame_id(ids: torch.Tensor) -> torch.Tensor:
+    """A different frame id of the 20 in ``_greedy_go_batch``'s vocabulary."""
+    return (ids - NUM_SPECIALS + 1) % 20 + NUM_SPECIALS
+
+
 def test_speculative_greedy_equals_greedy():
     """Checking a draft in blocks (with cache rollback) returns exactly the greedy ids, whether
     the draft is x_t (the Go guess), the answer itself, partly wrong, or empty; a right draft
     needs fewer forward calls than slots."""
-    vocab = Vocab(frame_vocab=20, code_vocab=10)
-    layout = GoLayout(vocab, H=3, tokens_per_frame=16, predict="codes+video")
-    net = _net(vocab.size)
-    xt = torch.randint(0, 20, (3, 4, 4))
-    prefix = layout.prefix(xt.flatten(1))
-    template = layout.template()
-    plain = generate(net, prefix, template)
+    layout, net, xt, prefix, template, plain = _greedy_go_batch(3)
     wrong = plain.clone()
-    wrong[0, 9], wrong[2, 14] = -1, (wrong[2, 14] - NUM_SPECIALS + 1) % 20 + NUM_SPECIALS
+    wrong[0, 9], wrong[2, 14] = -1, _other_frame_id(wrong[2, 14])
     calls = []
     net.register_forward_hook(lambda *_: calls.append(1))
     for draft in (layout.draft(xt), plain, wrong, torch.full_like(plain, -1)):
@@ -310,18 +320,12 @@ def test_speculative_mends_rows_that_disagree_at_different_slots_together():
     """A batch whose rows each miss the draft at a different slot: each row's own first
     disagreement is mended in the same forward call, so it takes a few calls, not one per row
     (the cut at the batch's first disagreement alone would need one call per row)."""
-    vocab = Vocab(frame_vocab=20, code_vocab=10)
-    layout = GoLayout(vocab, H=3, tokens_per_frame=16, predict="codes+video")
-    net = _net(vocab.size)
-    xt = torch.randint(0, 20, (8, 4, 4))
-    prefix = layout.prefix(xt.flatten(1))
-    template = layout.template()
-    plain = generate(net, prefix, template)
+    layout, net, xt, prefix, template, plain = _greedy_go_batch(8)
     draft = plain.clone()
     frame_slots = (layout.draft(xt)[0] >= 0).nonzero().squeeze(1)
     for row in range(8):  # row r's guess is wrong at frame slot 2r only
         s = int(frame_slots[2 * row])
-        draft[row, s] = (draft[row, s] - NUM_SPECIALS + 1) % 20 + NUM_SPECIALS
+        draft[row, s] = _other_frame_id(draft[row, s])
     calls = []
     net.register_forward_hook(lambda *_: calls.append(1))
     assert torch.equal(generate(net, prefix, template, draft=draft), plain)
