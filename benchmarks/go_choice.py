@@ -6,7 +6,7 @@ Two measurements on the main job's checkpoints (``configs/eval.yaml``'s paths, `
 ``reader:0``, ``idm:8:8``)
 the eval's offline metrics (:class:`~videoworld.evaluate.go_metrics.MoveScores`) on the first
 ``--positions`` test positions, and where its illegal first proposals come from: the point is
-occupied, or it is a ko / suicide, and what the pixel reader reads off the same generated frame
+occupied (by the opponent's last stone, or another), or it is a ko / suicide, and what the pixel reader reads off the same generated frame
 (a legal new stone, no change, an illegal one, unreadable). That tells the AR's mistakes (no
 legal stone drawn) from the IDM's (a legal stone drawn, read as an occupied point)::
 
@@ -74,6 +74,8 @@ def offline(positions: int, agents: list[str], threads: int, data_dir: Path) -> 
                 if move is None or board.is_legal(move):
                     continue
                 cause = "occupied" if board.grid[move] != 0 else "ko or suicide"
+                if move == board.last_point:
+                    cause = "occupied by the opponent's last stone"
                 read = int(drawn[i])
                 if read == UNREADABLE:
                     frame = "unreadable"

@@ -129,3 +129,13 @@ def test_agrees_with_gnugo_legality_on_random_play(gnugo):
                 eng.send("clear_board")
                 board = Board(9)
     assert checked > 10_000 and refused > 0
+
+
+def test_last_point_is_the_last_stone_played():
+    board = Board(9)
+    assert board.last_point is None
+    board.play((4, 4))
+    board.play((2, 6))
+    assert board.last_point == (2, 6) and board.copy().last_point == (2, 6)
+    board.play(None)
+    assert board.last_point is None  # a pass

@@ -149,3 +149,32 @@ def test_symmetry_ensemble_does_not_depend_on_the_boards_orientation(smoke_pipel
             assert move is None or board.is_legal(move)
         else:  # the check above can fail: without the ensemble the orientation shows
             assert not torch.allclose(there[symmetry_classes(1)], here, atol=1e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_eval_names_the_tokenizer_instead_of_the_ars_fit_time_path(smoke_pipeline, tmp_path):
+    """An AR keeps its tokenizer's path as it was at fit time (often relative to where the fit
+    ran); ``tokenizer_ckpt`` overrides it, and a missing one says which target to run."""
+    import torch
+
+    from videoworld.evaluate.agent import VideoWorldPlayer, load_ar
+    from videoworld.go.board import Board
+
+    runs = smoke_pipeline["runs"]
+    tok = str(runs / "tokenizer/checkpoints/best.ckpt")
+    ckpt = torch.load(runs / "ar/checkpoints/best.ckpt", map_location="cpu", weights_only=False)
+    ckpt["hyper_parameters"]["tokenizer_ckpt"] = "runs/moved/tokenizer/best.ckpt"  # not here
+    moved = tmp_path / "ar_moved.ckpt"
+    torch.save(ckpt, moved)
+    kw = dict(idm_ckpt=str(runs / "idm/checkpoints/best.ckpt"), config="configs/smoke/eval.yaml")
+    with pytest.raises(FileNotFoundError):
+        VideoWorldPlayer(ar_ckpt=str(moved), **kw)  # its own path: gone
+    with pytest.raises(FileNotFoundError, match="make tokenizer"):
+        load_ar(moved, "make ar", tmp_path / "none.ckpt")
+    board = Board.from_moves([("b", (2, 2)), ("w", (6, 5))])
+    named = VideoWorldPlayer(ar_ckpt=str(moved), tokenizer_ckpt=tok, **kw).agent
+    own = VideoWorldPlayer(ar_ckpt=str(runs / "ar/checkpoints/best.ckpt"), **kw).agent
+    assert named.ar.hparams.tokenizer_ckpt == tok
+    frame = own.render(board)
+    assert torch.equal(named.propose(frame)["logits"], own.propose(frame)["logits"])

@@ -14,6 +14,8 @@ model:
   class_path: videoworld.evaluate.go_module.GoEvalModule
   init_args:
     ar_ckpt: "${oc.env:VW_RUNS,runs}/go/ar/checkpoints/best.ckpt"
+    # both ARs' tokenizer, named here: an AR keeps the path it had at fit time, often relative
+    tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/go/tokenizer/checkpoints/best.ckpt"
     video_only_ckpt: "${oc.env:VW_RUNS,runs}/go/ar_video_only/checkpoints/best.ckpt"
     idm_ckpt: "${oc.env:VW_RUNS,runs}/go/idm/checkpoints/best.ckpt"
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"

@@ -93,6 +93,21 @@ def load_ldm(path: str | Path | None) -> Any:
     ).eval()
 
 
+def load_ar(path: str | Path, target: str, tokenizer_ckpt: str | Path | None = None) -> Any:
+    """An AR checkpoint (``target``: the make target that writes it) with its frozen tokenizer.
+
+    The AR's hparams keep the tokenizer's path as it was at fit time, often relative to the
+    directory the fit ran in (``runs/go/...``); ``tokenizer_ckpt`` replaces it, so an eval of
+    another ``$VW_RUNS`` reads that run's tokenizer and not one under the current directory."""
+    from videoworld.ar.module import ARModule
+
+    ar = ARModule.load_from_checkpoint(_require(Path(path), target, "AR"), map_location="cpu")
+    if tokenizer_ckpt:
+        _require(Path(tokenizer_ckpt), "make tokenizer", "tokenizer")
+        ar.hparams["tokenizer_ckpt"] = str(tokenizer_ckpt)
+    return ar
+
+
 class VideoWorldAgent:
     """Batched move prediction for positions (offline metrics) and single moves (play)."""
 
@@ -296,10 +311,15 @@ class VideoWorldPlayer:
         branch: int | None = None,
         eye_guard: bool | None = None,
         symmetries: int | None = None,
+        tokenizer_ckpt: str | None = None,
     ) -> None:
         """Unset arguments come from ``config`` (an eval YAML, default ``configs/eval.yaml``:
-        its ``model.init_args``), whose paths follow ``$VW_RUNS`` (the main job's ``runs/go``)."""
+        its ``model.init_args``), whose paths follow ``$VW_RUNS`` (the main job's ``runs/go``).
+        The config's ``tokenizer_ckpt`` is used only with its ``ar_ckpt``; an ``ar_ckpt`` given
+        here keeps its own tokenizer unless ``tokenizer_ckpt`` is given too."""
         spec = eval_model_args(config)
+        if tokenizer_ckpt is None and ar_ckpt is None:  # the config's paths go together
+            tokenizer_ckpt = spec.get("tokenizer_ckpt")
         ar_ckpt = ar_ckpt or spec["ar_ckpt"]
         idm_ckpt = idm_ckpt or spec.get("idm_ckpt")
         mover = mover or spec.get("mover", "idm")
@@ -309,13 +329,10 @@ class VideoWorldPlayer:
         branch = spec.get("branch", 0) if branch is None else branch
         eye_guard = spec.get("eye_guard", False) if eye_guard is None else eye_guard
         symmetries = spec.get("symmetries", 1) if symmetries is None else symmetries
-        from videoworld.ar.module import ARModule
 
         torch.set_num_threads(threads)
         self.name = name
-        ar = ARModule.load_from_checkpoint(
-            _require(Path(ar_ckpt), "make ar", "AR"), map_location="cpu"
-        )
+        ar = load_ar(ar_ckpt, "make ar", tokenizer_ckpt)
         idm = ldm = None
         if mover == "idm":
             from videoworld.idm.module import load_idm

@@ -24,7 +24,13 @@ from typing import Any
 import lightning as L
 import torch
 
-from videoworld.evaluate.agent import VideoWorldAgent, _require, class_to_move, load_ldm
+from videoworld.evaluate.agent import (
+    VideoWorldAgent,
+    _require,
+    class_to_move,
+    load_ar,
+    load_ldm,
+)
 from videoworld.evaluate.arena import GameResult, run_arena, save_results, summarise
 from videoworld.evaluate.elo import DEFAULT_ANCHOR, fit_elo
 from videoworld.evaluate.go_metrics import MoveScores, board_of
@@ -48,7 +54,9 @@ class GoEvalModule(L.LightningModule):
     """Closed-loop and offline evaluation of VideoWorld and its baselines on 9x9 Go.
 
     Args:
-        ar_ckpt: the VideoWorld AR checkpoint (its tokenizer comes from its own hparams).
+        ar_ckpt: the VideoWorld AR checkpoint.
+        tokenizer_ckpt: the frozen tokenizer of both ARs; ``None``: each AR's own (the path in
+            its hparams, as it was at fit time).
         video_only_ckpt: the video-only baseline (``ldm: none``); ``None`` leaves it out.
         idm_ckpt: the IDM; with ``mover: reader`` it is not used.
         ldm_ckpt: the LDM, used only by the video-only agent's IDM (its AR generates no codes:
@@ -75,6 +83,7 @@ class GoEvalModule(L.LightningModule):
     def __init__(
         self,
         ar_ckpt: Path = Path("runs/go/ar/checkpoints/best.ckpt"),
+        tokenizer_ckpt: Path | None = None,
         video_only_ckpt: Path | None = Path("runs/go/ar_video_only/checkpoints/best.ckpt"),
         idm_ckpt: Path | None = Path("runs/go/idm/checkpoints/best.ckpt"),
         ldm_ckpt: Path | None = Path("runs/go/ldm/checkpoints/best.ckpt"),
@@ -115,6 +124,7 @@ class GoEvalModule(L.LightningModule):
             "videoworld": {
                 "kind": "videoworld",
                 "ar_ckpt": str(hp.ar_ckpt),
+                "tokenizer_ckpt": str(hp.tokenizer_ckpt) if hp.tokenizer_ckpt else None,
                 "mover": hp.mover,
                 "idm_ckpt": str(hp.idm_ckpt) if hp.idm_ckpt else None,
                 "ldm_ckpt": str(hp.ldm_ckpt) if hp.ldm_ckpt else None,
@@ -133,16 +143,13 @@ class GoEvalModule(L.LightningModule):
         return specs
 
     def setup(self, stage: str) -> None:
-        from videoworld.ar.module import ARModule
         from videoworld.idm.module import load_idm
 
         hp = self.hparams
         idm = load_idm(_require(hp.idm_ckpt, "make idm", "IDM")) if hp.mover == "idm" else None
         for name, spec in self.agent_specs().items():
             target = "make ar" if name == "videoworld" else "make ar_video_only"
-            ar = ARModule.load_from_checkpoint(
-                _require(Path(spec["ar_ckpt"]), target, "AR"), map_location="cpu"
-            )
+            ar = load_ar(spec["ar_ckpt"], target, spec["tokenizer_ckpt"])
             ldm = load_ldm(hp.ldm_ckpt) if idm is not None and not ar.layout.with_codes else None
             self.agents[name] = VideoWorldAgent(
                 ar,

@@ -240,7 +240,7 @@ def build_player(args: argparse.Namespace) -> Player:
     if args.player == "gnugo":
         return make_player({"kind": "gtp", "level": args.level, "seed": args.seed})
     spec = {"kind": "videoworld", "seed": args.seed}
-    for key in ("ar_ckpt", "idm_ckpt", "config"):
+    for key in ("ar_ckpt", "idm_ckpt", "tokenizer_ckpt", "config"):
         if getattr(args, key):
             spec[key] = str(getattr(args, key))
     return make_player(spec)
@@ -261,6 +261,12 @@ def main(argv: list[str] | None = None, prog: str = "videoworld gtp") -> int:
     )
     parser.add_argument("--ar-ckpt", dest="ar_ckpt", default=None, help="AR checkpoint")
     parser.add_argument("--idm-ckpt", dest="idm_ckpt", default=None, help="IDM checkpoint")
+    parser.add_argument(
+        "--tokenizer-ckpt",
+        dest="tokenizer_ckpt",
+        default=None,
+        help="the AR's tokenizer (default: the config's with its AR, else the AR's own)",
+    )
     parser.add_argument("--level", type=int, default=1, help="GNU Go level for --player gnugo")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)

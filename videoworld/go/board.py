@@ -114,6 +114,11 @@ class Board:
         """Two consecutive passes end the game."""
         return self.passes >= 2
 
+    @property
+    def last_point(self) -> Point | None:
+        """The point of the last move, or ``None`` when it was a pass or nothing was played."""
+        return self.moves[-1][1] if self.moves else None
+
     def get(self, point: Point) -> str | None:
         """``"b"``, ``"w"`` or ``None`` at ``point``."""
         return CODE_COLOUR.get(int(self.grid[point]))
