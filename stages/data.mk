@@ -9,7 +9,11 @@ GO_LABELS := data_recipes/go/test_labels.json
 FRAMES := $(DATA)/frames/train/manifest.json
 GO_DATA_ARGS_smoke := --max-games 60 --test-games 10 --games-per-shard 10
 GO_DATA_ARGS_default :=
-GO_DATA_ARGS_paper := --image-size 256
+# paper tier: each train game also in its 7 other board symmetries (8x the train clips, about
+# 2.5 GB of 256-px shards; val and test as played). On these 892 games the AR memorises within
+# ~5k steps without them (docs/BENCHMARKS.md, "Go main job", sessions 17 and 19); the CPU
+# default's 1000 steps gain nothing from them, so it keeps the games as played.
+GO_DATA_ARGS_paper := --image-size 256 --symmetries 8
 ROBOT_DATA_ARGS_smoke := --episodes-per-task 1 --image-size 32 --H 2 --clip-every 1
 ROBOT_DATA_ARGS_default := --clip-every 1
 ROBOT_DATA_ARGS_paper := --image-size 200

@@ -96,3 +96,21 @@ def test_robot_windows_match_the_layout_history(config):
     cfg = yaml.safe_load(config.read_text())
     layout = cfg["model"]["init_args"]["layout"]
     assert cfg["data"]["init_args"]["steps"] == layout["steps"], config
+
+
+@pytest.mark.parametrize(
+    ("tier", "want"),
+    [("smoke", "--max-games 60"), ("default", None), ("paper", "--image-size 256 --symmetries 8")],
+)
+def test_go_data_recipe_arguments_of_each_tier(tier, want, tmp_path):
+    # `make -n` prints the tier's go_shards command without running it (no frames under VW_DATA)
+    out = subprocess.run(
+        ["make", "-n", "data", f"TIER={tier}", f"VW_DATA={tmp_path}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    (line,) = [x for x in out.splitlines() if "data_recipes.go_shards" in x]
+    assert f"--out {tmp_path}/go/frames" in line
+    assert (want in line) if want else ("--symmetries" not in line and "--image-size" not in line)
