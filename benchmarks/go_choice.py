@@ -6,9 +6,10 @@ Two measurements on the main job's checkpoints (``configs/eval.yaml``'s paths, `
 ``reader:0``, ``idm:8:8``)
 the eval's offline metrics (:class:`~videoworld.evaluate.go_metrics.MoveScores`) on the first
 ``--positions`` test positions, and where its illegal first proposals come from: the point is
-occupied (by the opponent's last stone, or another), or it is a ko / suicide, and what the pixel reader reads off the same generated frame
-(a legal new stone, no change, an illegal one, unreadable). That tells the AR's mistakes (no
-legal stone drawn) from the IDM's (a legal stone drawn, read as an occupied point)::
+occupied (by the opponent's last stone, or another), or it is a ko / suicide, and what the pixel
+reader reads off the same generated frame (a legal new stone, no change, an illegal one,
+unreadable). That tells the AR's mistakes (no legal stone drawn) from the IDM's (a legal stone
+drawn, read as an occupied point)::
 
     .venv/bin/python -m benchmarks.go_choice offline --positions 256 --agents idm idm:0 reader:0
 

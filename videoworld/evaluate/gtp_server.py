@@ -241,7 +241,7 @@ def build_player(args: argparse.Namespace) -> Player:
         return make_player({"kind": "gtp", "level": args.level, "seed": args.seed})
     spec = {"kind": "videoworld", "seed": args.seed}
     for key in ("ar_ckpt", "idm_ckpt", "tokenizer_ckpt", "config"):
-        if getattr(args, key):
+        if getattr(args, key, None):
             spec[key] = str(getattr(args, key))
     return make_player(spec)
 
