@@ -43,11 +43,11 @@ model:
     # eval stage on the same main-job checkpoints (`runs/go` of this checkout), branch 0 with 8
     # symmetries against branch 8 alone: VideoWorld legal 90.6 -> 95.4%, Best-Action 10.3 ->
     # 12.1%, Action-Value 16.4 -> 18.1%, legal in games 55.2 -> 67.0%; video-only legal 94.0 ->
-    # 99.3%, Best-Action 8.9 -> 8.2%; still no game won. The stage took 14.6 min (15.8 before, from
-    # its files' times; likely because the video-only agent no longer samples 8 retries for each
-    # proposed pass). Branch 8 with 8
-    # symmetries does better offline (98.4% legal on the first 256 positions) but costs 9.5x the
-    # time a position (docs/BENCHMARKS.md, "Go main job", session 18).
+    # 99.3%, Best-Action 8.9 -> 8.2%; still no game won. The stage took 14.6 min (15.8 before,
+    # from its files' times; likely because the video-only agent no longer samples 8 retries for
+    # each proposed pass). Branch 8 with 8 symmetries does better offline (98.4% legal on the
+    # first 256 positions) but costs 9.5x the time a position (docs/BENCHMARKS.md, "Go main
+    # job", session 18).
     symmetries: 8
     opponents: [random, gnugo-l1, gnugo-l5, gnugo-l10]
     ladder: [[random, gnugo-l1], [gnugo-l1, gnugo-l10], [gnugo-l5, gnugo-l10]]

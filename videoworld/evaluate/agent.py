@@ -30,7 +30,8 @@ mapped back to the board as played before they are averaged. Go does not change 
 symmetries, so it is a test-time ensemble of the same model (AlphaGo Zero averages its
 evaluations the same way); it reads no labels. As with ``branch``, the candidates after an
 illegal first proposal are then the averaged distribution's next most likely moves, not new
-samples (with the IDM; the reader's one-hot votes rank only the moves some copy read). The generated frame and codes returned are the unturned copy's.
+samples (with the IDM; the reader's one-hot votes rank only the moves some copy read). The
+generated frame and codes returned are the unturned copy's.
 """
 
 from __future__ import annotations
@@ -101,11 +102,13 @@ def load_ar(path: str | Path, target: str, tokenizer_ckpt: str | Path | None = N
     another ``$VW_RUNS`` reads that run's tokenizer and not one under the current directory."""
     from videoworld.ar.module import ARModule
 
-    ar = ARModule.load_from_checkpoint(_require(Path(path), target, "AR"), map_location="cpu")
-    if tokenizer_ckpt:
-        _require(Path(tokenizer_ckpt), "make tokenizer", "tokenizer")
-        ar.hparams["tokenizer_ckpt"] = str(tokenizer_ckpt)
-    return ar
+    path = _require(Path(path), target, "AR")
+    override = {}
+    if tokenizer_ckpt:  # an init argument of the AR, as the robot IDM's generated inputs pass it
+        override["tokenizer_ckpt"] = str(
+            _require(Path(tokenizer_ckpt), "make tokenizer", "tokenizer")
+        )
+    return ARModule.load_from_checkpoint(path, map_location="cpu", **override)
 
 
 class VideoWorldAgent:
