@@ -14,6 +14,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 VW := $(VENV)/bin/videoworld
+# the stages that share the cores in `make all`'s lanes (see JOBS below) run with this prefix
+VW_LANE := $(if $(LANE_THREADS),OMP_NUM_THREADS=$(LANE_THREADS) )$(VW)
 TORCH_SPEC ?= torch==2.13.0
 STAMP := $(VENV)/.setup.stamp
 
@@ -38,8 +40,15 @@ include stages/setup.mk
 include stages/data.mk
 -include stages/tokenizer.mk stages/ldm.mk stages/ar.mk stages/idm.mk stages/eval.mk stages/ar_oracle.mk
 
+# `make all` runs the stages in JOBS lanes. The LDM needs only the frames, so with JOBS=2 it
+# trains beside the tokenizer, its exports and the video-only AR, each with LANE_THREADS torch
+# thread(s); the AR, the IDM and the eval wait for the LDM's codes and use every core.
+# JOBS=1 runs the stages one by one on every core, as `make <stage>` always does.
+JOBS ?= 2
+
 .PHONY: all help test lint format clean-runs
-all: $(ALL_TARGETS) ## the main job: every stage of DOMAIN on the tier's configs
+all: | setup ## the main job: every stage of DOMAIN on the tier's configs
+	@$(MAKE) --no-print-directory -j$(JOBS) $(if $(filter 1,$(JOBS)),,LANE_THREADS=1) $(ALL_TARGETS)
 	@echo "done: $(ALL_TARGETS) for DOMAIN=$(DOMAIN) TIER=$(TIER); runs in $(RUNS), report in $(RUNS)/report.md"
 
 test: setup ## run the test suite (fails if no test ran)

@@ -34,6 +34,7 @@ model:
     predict: codes+video
     ldm: codes
     constrained_loss: true
+    compile: true  # torch.compile of the training loss (session 20: the main job's critical path)
     tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/go/tokenizer/checkpoints/best.ckpt"
     image_every_n_steps: 500
     num_images: 4

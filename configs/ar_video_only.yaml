@@ -35,6 +35,7 @@ model:
     predict: video
     ldm: none
     constrained_loss: true
+    compile: true  # torch.compile of the training loss (session 20: the main job's critical path)
     tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/go/tokenizer/checkpoints/best.ckpt"
     image_every_n_steps: 500
     num_images: 4

@@ -22,4 +22,4 @@ $(AR_CKPT): $(CFG)/ar.yaml $(AR_TOKENS) $(AR_CODES) | setup
 	$(VW) fit --config $(CFG)/ar.yaml $(AR_ARGS)
 
 $(AR_VIDEO_ONLY_CKPT): $(CFG)/ar_video_only.yaml $(AR_TOKENS) | setup
-	$(VW) fit --config $(CFG)/ar_video_only.yaml $(AR_ARGS)
+	$(VW_LANE) fit --config $(CFG)/ar_video_only.yaml $(AR_ARGS)

@@ -11,7 +11,7 @@ ar_oracle: $(AR_ORACLE_CKPT) ## train the action-supervised transformer oracle (
 ALL_TARGETS += ar_oracle
 
 $(AR_ORACLE_CKPT): $(CFG)/ar_oracle.yaml $(AR_TOKENS) | setup
-	$(VW) fit --config $(CFG)/ar_oracle.yaml
+	$(VW_LANE) fit --config $(CFG)/ar_oracle.yaml
 
 $(EVAL_REPORT): $(AR_ORACLE_CKPT) $(AR_VIDEO_ONLY_CKPT)
 endif

@@ -17,9 +17,9 @@ ldm: $(CODES) ## fit the latent dynamics model, write its evidence, export code 
 ALL_TARGETS += ldm
 
 $(LDM_CKPT_BEST): $(CFG)/ldm.yaml $(FRAMES) | setup
-	$(VW) fit --config $(CFG)/ldm.yaml $(LDM_ARGS)
+	$(VW_LANE) fit --config $(CFG)/ldm.yaml $(LDM_ARGS)
 	@$(PY) -c "import json; e = json.load(open('$(LDM_RUN)/ldm_evidence.json')); \
 	  print('ldm evidence: mse_ratio %.3f' % e['mse_ratio'], 'next_board', e.get('next_board', {}).get('accuracy'))"
 
 $(DATA)/codes/%/manifest.json: $(LDM_CKPT_BEST) $(FRAMES)
-	$(VW) predict --config $(CFG)/ldm.yaml $(LDM_ARGS) --ckpt_path $(LDM_CKPT_BEST) --data.init_args.predict_split $*
+	$(VW_LANE) predict --config $(CFG)/ldm.yaml $(LDM_ARGS) --ckpt_path $(LDM_CKPT_BEST) --data.init_args.predict_split $*

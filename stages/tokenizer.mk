@@ -11,12 +11,12 @@ tokenizer: $(TOKENIZER_QUALITY) $(TOKENS) ## fit the frame tokenizer, measure it
 ALL_TARGETS += tokenizer
 
 $(TOKENIZER_CKPT): $(CFG)/tokenizer.yaml $(FRAMES) | setup
-	$(VW) fit --config $(CFG)/tokenizer.yaml
+	$(VW_LANE) fit --config $(CFG)/tokenizer.yaml
 
 # the quality JSON of the best checkpoint (fit leaves the one of its last validation)
 $(TOKENIZER_QUALITY): $(TOKENIZER_CKPT)
-	$(VW) validate --config $(CFG)/tokenizer.yaml --ckpt_path $<
+	$(VW_LANE) validate --config $(CFG)/tokenizer.yaml --ckpt_path $<
 	@$(PY) -c "import json; q = json.load(open('$@')); print('tokenizer quality:', q['passes'], q.get('go'))"
 
 $(DATA)/tokens/%/manifest.json: $(TOKENIZER_CKPT) $(FRAMES)
-	$(VW) predict --config $(CFG)/tokenizer.yaml --ckpt_path $(TOKENIZER_CKPT) --data.init_args.predict_split $*
+	$(VW_LANE) predict --config $(CFG)/tokenizer.yaml --ckpt_path $(TOKENIZER_CKPT) --data.init_args.predict_split $*

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -114,3 +115,30 @@ def test_go_data_recipe_arguments_of_each_tier(tier, want, tmp_path):
     (line,) = [x for x in out.splitlines() if "data_recipes.go_shards" in x]
     assert f"--out {tmp_path}/go/frames" in line
     assert (want in line) if want else ("--symmetries" not in line and "--image-size" not in line)
+
+
+@pytest.mark.parametrize("jobs", ["2", "1"])
+def test_make_all_lanes_share_the_cores(jobs, tmp_path):
+    """`make all` (JOBS=2) trains the LDM beside the tokenizer and the video-only AR, one torch
+    thread each; the AR, IDM and eval, and everything with JOBS=1, keep every core."""
+    out = subprocess.run(
+        ["make", "-n", "all", "TIER=smoke", f"JOBS={jobs}"],
+        cwd=ROOT,
+        env=dict(os.environ, VW_DATA=str(tmp_path / "data"), VW_RUNS=str(tmp_path / "runs")),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    fits = {
+        config: line
+        for line in out.splitlines()
+        if "videoworld fit --config" in line
+        for config in [line.split("--config ")[1].split()[0]]
+    }
+    lane = {"configs/smoke/tokenizer.yaml", "configs/smoke/ldm.yaml"}
+    lane.add("configs/smoke/ar_video_only.yaml")
+    assert set(fits) == lane | {"configs/smoke/ar.yaml", "configs/smoke/idm.yaml"}, out
+    for config, line in fits.items():
+        one_thread = line.startswith("OMP_NUM_THREADS=1 ")
+        assert one_thread == (jobs == "2" and config in lane), line
+    assert f"-j{jobs}" in out
