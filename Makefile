@@ -43,8 +43,9 @@ include stages/data.mk
 # `make all` runs the stages in JOBS lanes. The LDM needs only the frames, so with JOBS=2 it
 # trains beside the tokenizer, its exports and the video-only AR, each with LANE_THREADS torch
 # thread(s); the AR, the IDM and the eval wait for the LDM's codes and use every core.
-# JOBS=1 runs the stages one by one on every core, as `make <stage>` always does.
-JOBS ?= 2
+# JOBS=1 runs the stages one by one on every core, as `make <stage>` always does, and is the
+# paper tier's default (its stages each want the whole GPU node).
+JOBS ?= $(if $(filter paper,$(TIER)),1,2)
 
 .PHONY: all help test lint format clean-runs
 all: | setup ## the main job: every stage of DOMAIN on the tier's configs

@@ -142,3 +142,17 @@ def test_make_all_lanes_share_the_cores(jobs, tmp_path):
         one_thread = line.startswith("OMP_NUM_THREADS=1 ")
         assert one_thread == (jobs == "2" and config in lane), line
     assert f"-j{jobs}" in out
+
+
+def test_paper_tier_runs_one_stage_at_a_time(tmp_path):
+    # only the commands matter here: the paper tier has no eval config, so `make -n` stops there
+    out = subprocess.run(
+        ["make", "-n", "all", "TIER=paper"],
+        cwd=ROOT,
+        env=dict(os.environ, VW_DATA=str(tmp_path / "data"), VW_RUNS=str(tmp_path / "runs")),
+        capture_output=True,
+        text=True,
+    ).stdout
+    assert out.splitlines()[0].startswith("make --no-print-directory -j1 "), out
+    assert "videoworld fit --config configs/paper/ldm.yaml" in out
+    assert "OMP_NUM_THREADS" not in out, out
