@@ -117,26 +117,31 @@ def test_go_data_recipe_arguments_of_each_tier(tier, want, tmp_path):
     assert (want in line) if want else ("--symmetries" not in line and "--image-size" not in line)
 
 
-@pytest.mark.parametrize("jobs", ["2", "1"])
-def test_make_all_lanes_share_the_cores(jobs, tmp_path):
-    """`make all` (JOBS=2) trains the LDM beside the tokenizer and the video-only AR, one torch
-    thread each; the AR, IDM and eval, and everything with JOBS=1, keep every core."""
-    out = subprocess.run(
-        ["make", "-n", "all", "TIER=smoke", f"JOBS={jobs}"],
+def _dry_all(tmp_path, *args: str) -> subprocess.CompletedProcess:
+    """`make -n all ARGS` with data and runs under ``tmp_path``: the commands it would run."""
+    return subprocess.run(
+        ["make", "-n", "all", *args],
         cwd=ROOT,
         env=dict(os.environ, VW_DATA=str(tmp_path / "data"), VW_RUNS=str(tmp_path / "runs")),
         capture_output=True,
         text=True,
-        check=True,
-    ).stdout
+    )
+
+
+@pytest.mark.parametrize("jobs", ["2", "1"])
+def test_make_all_lanes_share_the_cores(jobs, tmp_path):
+    """`make all` (JOBS=2) trains the LDM beside the tokenizer and the video-only AR, one torch
+    thread each; the AR, IDM and eval, and everything with JOBS=1, keep every core."""
+    dry = _dry_all(tmp_path, "TIER=smoke", f"JOBS={jobs}")
+    assert dry.returncode == 0, dry.stderr
+    out = dry.stdout
     fits = {
         config: line
         for line in out.splitlines()
         if "videoworld fit --config" in line
         for config in [line.split("--config ")[1].split()[0]]
     }
-    lane = {"configs/smoke/tokenizer.yaml", "configs/smoke/ldm.yaml"}
-    lane.add("configs/smoke/ar_video_only.yaml")
+    lane = {f"configs/smoke/{s}.yaml" for s in ("tokenizer", "ldm", "ar_video_only")}
     assert set(fits) == lane | {"configs/smoke/ar.yaml", "configs/smoke/idm.yaml"}, out
     for config, line in fits.items():
         one_thread = line.startswith("OMP_NUM_THREADS=1 ")
@@ -146,13 +151,7 @@ def test_make_all_lanes_share_the_cores(jobs, tmp_path):
 
 def test_paper_tier_runs_one_stage_at_a_time(tmp_path):
     # only the commands matter here: the paper tier has no eval config, so `make -n` stops there
-    out = subprocess.run(
-        ["make", "-n", "all", "TIER=paper"],
-        cwd=ROOT,
-        env=dict(os.environ, VW_DATA=str(tmp_path / "data"), VW_RUNS=str(tmp_path / "runs")),
-        capture_output=True,
-        text=True,
-    ).stdout
+    out = _dry_all(tmp_path, "TIER=paper").stdout
     assert out.splitlines()[0].startswith("make --no-print-directory -j1 "), out
     assert "videoworld fit --config configs/paper/ldm.yaml" in out
     assert "OMP_NUM_THREADS" not in out, out
