@@ -118,11 +118,14 @@ def test_go_data_recipe_arguments_of_each_tier(tier, want, tmp_path):
 
 
 def _dry_all(tmp_path, *args: str) -> subprocess.CompletedProcess:
-    """`make -n all ARGS` with data and runs under ``tmp_path``: the commands it would run."""
+    """`make -n all ARGS` with data and runs under ``tmp_path``: the commands it would run. The
+    outer make's flags are dropped (under `make test` they would add "Entering directory" lines)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
+    env |= {"VW_DATA": str(tmp_path / "data"), "VW_RUNS": str(tmp_path / "runs")}
     return subprocess.run(
         ["make", "-n", "all", *args],
         cwd=ROOT,
-        env=dict(os.environ, VW_DATA=str(tmp_path / "data"), VW_RUNS=str(tmp_path / "runs")),
+        env=env,
         capture_output=True,
         text=True,
     )
@@ -152,6 +155,7 @@ def test_make_all_lanes_share_the_cores(jobs, tmp_path):
 def test_paper_tier_runs_one_stage_at_a_time(tmp_path):
     # only the commands matter here: the paper tier has no eval config, so `make -n` stops there
     out = _dry_all(tmp_path, "TIER=paper").stdout
-    assert out.splitlines()[0].startswith("make --no-print-directory -j1 "), out
+    (sub_make,) = [x for x in out.splitlines() if x.startswith("make --no-print-directory -j")]
+    assert sub_make.startswith("make --no-print-directory -j1 "), out
     assert "videoworld fit --config configs/paper/ldm.yaml" in out
     assert "OMP_NUM_THREADS" not in out, out
