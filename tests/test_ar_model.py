@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from videoworld.ar.config import LayoutConfig, OptimConfig
-from videoworld.ar.generate import Sampling, branch_first_free, generate
+from videoworld.ar.generate import Sampling, _greedy, _greedy_run, branch_first_free, generate
 from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.module import ARModule
 from videoworld.ar.vocab import (
@@ -107,6 +107,20 @@ def test_speculative_greedy_equals_greedy():
         assert torch.equal(generate(net, prefix, template, draft=draft), plain)
         if draft is plain:
             assert len(calls) < len(template) // 2, f"{len(calls)} calls for a right draft"
+
+
+def test_greedy_run_equals_greedy_slot_by_slot():
+    """The drafted decoder's batched head (one product per run of slots with the same range)
+    gives each slot the id :func:`_greedy` gives it alone, over the whole Go template: codes,
+    frame tokens and the forced specials between them."""
+    _, net, _, _, template, _ = _greedy_go_batch(4)
+    hidden = torch.randn(4, len(template) + 1, TINY.d_model)  # position k scored for slot k
+    slots = list(template)
+    kinds = {(s.forced is None, s.lo, s.hi) for s in slots}
+    assert len(kinds) >= 3, "the template should mix forced slots and two id ranges"
+    ids = _greedy_run(net, hidden, slots)
+    one = torch.stack([_greedy(net, hidden[:, k], s) for k, s in enumerate(slots)], 1)
+    assert torch.equal(ids, one)
 
 
 def test_branch_first_free_enumerates_the_top_codes():

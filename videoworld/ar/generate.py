@@ -131,6 +131,26 @@ def _greedy(model: Transformer, hidden: torch.Tensor, slot: Slot) -> torch.Tenso
     return model.logits(hidden, slot.lo, slot.hi).argmax(dim=-1) + slot.lo
 
 
+def _greedy_run(model: Transformer, hidden: torch.Tensor, slots: Sequence[Slot]) -> torch.Tensor:
+    """The greedy ids [B, R] of ``slots`` (R of them) from ``hidden`` [B, >= R, D], whose
+    position k predicts ``slots[k]``: one head product per run of slots that share an id range,
+    not one per slot (the ids of :func:`_greedy` slot by slot)."""
+    out = torch.empty((hidden.shape[0], len(slots)), dtype=torch.long, device=hidden.device)
+    start = 0
+    while start < len(slots):
+        slot, end = slots[start], start + 1
+        key = (slot.forced, slot.lo, slot.hi)
+        while end < len(slots) and (slots[end].forced, slots[end].lo, slots[end].hi) == key:
+            end += 1
+        if slot.forced is not None:
+            out[:, start:end] = slot.forced
+        else:
+            logits = model.logits(hidden[:, start:end], slot.lo, slot.hi)
+            out[:, start:end] = logits.argmax(dim=-1) + slot.lo
+        start = end
+    return out
+
+
 def _generate_drafted(
     model: Transformer,
     prefix: torch.Tensor,
@@ -162,9 +182,7 @@ def _generate_drafted(
             nxt = hidden[:, 0]
             continue
         # hidden[:, k] predicts slot m + k: the greedy ids of the whole run at once
-        pred = torch.stack(
-            [_greedy(model, hidden[:, k], template[m + k]) for k in range(end - m)], 1
-        )
+        pred = _greedy_run(model, hidden, template[m:end])
         wrong = pred != guess[:, m:end]  # [B, run]
         rows = wrong.any(1).nonzero().squeeze(1)
         if not len(rows):
