@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 import torch
 
+import videoworld.ar.generate as generate_module
 from videoworld.ar.config import LayoutConfig, OptimConfig
 from videoworld.ar.generate import Sampling, _greedy, _greedy_run, branch_first_free, generate
 from videoworld.ar.model import Transformer, TransformerConfig
@@ -330,17 +331,24 @@ def test_optimiser_warms_up_decays_and_spares_vectors_from_weight_decay():
     assert factor[110] == pytest.approx(0.1) and factor[119] == pytest.approx(0.1)
 
 
-def test_speculative_mends_rows_that_disagree_at_different_slots_together():
+@pytest.mark.parametrize("block", [10_000, 4])
+def test_speculative_mends_rows_that_disagree_at_different_slots_together(block, monkeypatch):
     """A batch whose rows each miss the draft at a different slot: each row's own first
     disagreement is mended in the same forward call, so it takes a few calls, not one per row
-    (the cut at the batch's first disagreement alone would need one call per row)."""
+    (the cut at the batch's first disagreement alone would need one call per row). With short
+    blocks (``DRAFT_BLOCK``) no call feeds more than a block, and the ids stay the same."""
+    monkeypatch.setattr(generate_module, "DRAFT_BLOCK", block)
     layout, net, xt, prefix, template, plain = _greedy_go_batch(8)
     draft = plain.clone()
     frame_slots = (layout.draft(xt)[0] >= 0).nonzero().squeeze(1)
     for row in range(8):  # row r's guess is wrong at frame slot 2r only
         s = int(frame_slots[2 * row])
         draft[row, s] = _other_frame_id(draft[row, s])
-    calls = []
-    net.register_forward_hook(lambda *_: calls.append(1))
+    fed = []
+    net.register_forward_hook(lambda _, args, __: fed.append(args[0].shape[1]))
     assert torch.equal(generate(net, prefix, template, draft=draft), plain)
-    assert len(calls) <= 4, f"{len(calls)} forward calls for 8 rows wrong at 8 slots"
+    assert max(fed[1:]) <= block, f"a call after the prefix fed {max(fed[1:])} slots"
+    # the prefix, one call per block, and 4 mends for the 8 rows (a cut per row would need 8)
+    blocks = -(-len(template) // block)
+    most = 1 + blocks + 4 if blocks > 1 else 4
+    assert len(fed) <= most, f"{len(fed)} forward calls for 8 rows wrong at 8 slots"

@@ -11,7 +11,7 @@ Greedy decoding can also take a *draft* (speculative decoding with a guess inste
 model): for Go the guess for the next frame is the current frame, which a move changes in a few
 tokens only. A run of drafted slots is fed in one forward call; the greedy choices are checked
 against the draft and the cache is rolled back to the first disagreement, so the result is the
-greedy result. Each row's greedy id at its own first disagreement replaces its guess there, so
+greedy result. Runs are fed in blocks of at most ``DRAFT_BLOCK`` slots. Each row's greedy id at its own first disagreement replaces its guess there, so
 rows of a batch that disagree at different slots are mended in the same forward calls: about one
 call per disagreement *within a row*, not one per disagreement anywhere in the batch.
 
@@ -29,6 +29,11 @@ import torch
 
 from videoworld.ar.model import Transformer
 from videoworld.ar.vocab import Slot
+
+# drafted slots fed in one forward call at most: a wrong guess re-feeds the rest of its block, so
+# short blocks waste less. Go agent, 8 rows (a board's symmetries), 1 thread, main-job AR
+# (session 21): 198-270 ms a move unbounded, 142-161 at 16, 136-148 at 8, 148-183 at 4.
+DRAFT_BLOCK = 8
 
 
 @dataclass(frozen=True)
@@ -173,7 +178,7 @@ def _generate_drafted(
     while m < n:
         out[:, m] = _greedy(model, nxt, template[m])
         end = m + 1  # feed slot m and the guessed run after it
-        while end < n and bool((guess[:, end] >= 0).all()):
+        while end < n and end - m < DRAFT_BLOCK and bool((guess[:, end] >= 0).all()):
             end += 1
         base = cache.pos
         hidden = model(torch.cat([out[:, m : m + 1], guess[:, m + 1 : end]], 1), cache, words)
