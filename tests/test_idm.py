@@ -113,6 +113,28 @@ def test_generated_inputs_fail_clearly(tmp_path):
         IDMModule(generated_fraction=1.5, hidden=32)
 
 
+def test_init_ckpt_starts_the_fit_from_a_pre_training(tmp_path):
+    """``init_ckpt`` loads a pre-training's weights when the fit sets up; a missing file says what
+    to do, and a pre-training on another code table (another LDM's codes) is refused."""
+    torch.manual_seed(0)
+    pre = IDMModule(fsq_levels=[4, 4, 4, 4, 4, 4], hidden=32)
+    path = tmp_path / "pre.ckpt"
+    torch.save({"state_dict": pre.state_dict()}, path)
+    torch.manual_seed(1)
+    fine = IDMModule(fsq_levels=[4, 4, 4, 4, 4, 4], hidden=32, init_ckpt=path)
+    first = next(k for k in pre.state_dict() if k.endswith("weight"))
+    assert not torch.equal(fine.state_dict()[first], pre.state_dict()[first])
+    fine.setup("fit")
+    for name, value in pre.state_dict().items():
+        assert torch.equal(fine.state_dict()[name], value), name
+    with pytest.raises(FileNotFoundError, match="fit that IDM first"):
+        IDMModule(hidden=32, init_ckpt=tmp_path / "nope.ckpt").setup("fit")
+    other = IDMModule(fsq_levels=[4, 4, 4, 4, 4, 4], hidden=32, init_ckpt=path)
+    other.code_table = other.code_table.flip(0)  # as if read from another LDM
+    with pytest.raises(ValueError, match="another LDM"):
+        other.setup("fit")
+
+
 def test_reader_move_from_grids():
     before = np.zeros((9, 9), np.int8)
     before[4, 4] = 1

@@ -10,6 +10,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -178,3 +179,25 @@ def test_eval_names_the_tokenizer_instead_of_the_ars_fit_time_path(smoke_pipelin
     assert named.ar.hparams.tokenizer_ckpt == tok
     frame = own.render(board)
     assert torch.equal(named.propose(frame)["logits"], own.propose(frame)["logits"])
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_idm_prefetch_equals_generating_in_the_steps(smoke_pipeline):
+    """The IDM's fit generates the AR's inputs up front in large batches (``prefetch``); they
+    equal what the steps would generate a few rows at a time, and are made once per sample."""
+    from videoworld.idm.data import IDMData
+    from videoworld.idm.generated import GeneratedInputs
+
+    runs, data = smoke_pipeline["runs"], smoke_pipeline["data"]
+    samples = list(IDMData(data_dir=data, domain="go", batch_size=4).dataset("val", False))[:6]
+    keys = [s["__key__"] for s in samples]
+    current = torch.stack([s["frames"][0] for s in samples])
+    ar = runs / "ar" / "checkpoints" / "best.ckpt"
+    ahead = GeneratedInputs(ar)
+    assert ahead.prefetch(samples, batch_size=4) == 6
+    assert ahead.prefetch(samples) == 0  # kept by sample key
+    frames_a, codes_a = ahead(keys, current)
+    frames_b, codes_b = GeneratedInputs(ar, batch_size=2)(keys, current)
+    assert torch.equal(codes_a, codes_b)
+    assert (frames_a.int() - frames_b.int()).abs().max() <= 1  # the decoder's batch rounding

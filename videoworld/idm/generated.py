@@ -12,6 +12,7 @@ Nothing here reads a label: the labels stay the IDM's own labelled subset.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +71,29 @@ class GeneratedInputs:
         nxt = torch.stack([self._cache[k][0] for k in keys]).to(current.device)
         codes = torch.stack([self._cache[k][1] for k in keys]).to(current.device)
         return nxt, codes
+
+    def prefetch(self, samples: Iterable[dict], batch_size: int = 256) -> int:
+        """Generate (and keep) the inputs of every sample (``__key__``, ``frames`` [T, 3, S, S]
+        uint8 with x_t first) of ``samples`` in batches of ``batch_size``; returns how many."""
+        keys: list[str] = []
+        frames: list[Tensor] = []
+        n = 0
+        for sample in samples:
+            if sample["__key__"] not in self._cache:
+                keys.append(sample["__key__"])
+                frames.append(sample["frames"][0])
+            if len(keys) == batch_size:
+                n += self._fill(keys, frames, batch_size)
+                keys, frames = [], []
+        return n + (self._fill(keys, frames, batch_size) if keys else 0)
+
+    def _fill(self, keys: list[str], frames: list[Tensor], batch_size: int) -> int:
+        size, self.batch_size = self.batch_size, batch_size
+        try:
+            self(keys, torch.stack(frames))
+        finally:
+            self.batch_size = size
+        return len(keys)
 
 
 class RobotGeneratedInputs:

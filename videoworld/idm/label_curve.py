@@ -1,8 +1,9 @@
 """Accuracy against label fraction: the IDM trained on 1%, 5%, 20%, 100% of the labelled games.
 
 The paper's point (supplement A) is that the IDM needs few labels because the LDM codes and the
-predicted frame already carry the change. This script trains one IDM per fraction with the same
-config and steps (``videoworld fit``, each run in ``<out>/f<fraction>/``, chosen subsets nested:
+predicted frame already carry the change. This script trains one IDM per fraction from scratch
+(``init_ckpt`` null: a pre-training saw the config's own labels) with the same config and steps
+(``videoworld fit``, each run in ``<out>/f<fraction>/``, chosen subsets nested:
 see :func:`videoworld.idm.data.labelled_groups`), then writes ``<out>/label_curve.json`` and
 ``<out>/label_curve.png`` (Go: move accuracy given the true next frame, and given the AR's
 generated frame and codes when the config has ``ar_ckpt``; robot: mean MSE of the
@@ -80,6 +81,9 @@ def run_fraction(config: str, fraction: float, run_root: Path, overrides: Sequen
                 "null",
                 "--data.init_args.batch_size",
                 str(batch),
+                # each fraction from scratch: a pre-training (init_ckpt) saw the config's labels
+                "--model.init_args.init_ckpt",
+                "null",
             ]
         )
     finally:

@@ -81,6 +81,8 @@ class IDMModule(L.LightningModule):
     ``ar_ckpt`` / ``generated_fraction``: the share of each training batch whose next frame and
     codes come from that frozen AR model (see the module docstring; 0 = scored only);
     ``tokenizer_ckpt`` draws the robot AR's next frames (the robot AR keeps no tokenizer).
+    ``init_ckpt``: an IDM checkpoint whose weights this fit starts from (e.g. a pre-training on
+    true next frames, fine-tuned here with the AR's generated inputs); the optimiser starts afresh.
     """
 
     def __init__(
@@ -102,6 +104,7 @@ class IDMModule(L.LightningModule):
         generated_fraction: float = 0.5,
         proprio: bool = False,
         tokenizer_ckpt: Path | None = None,
+        init_ckpt: Path | None = None,
     ) -> None:
         super().__init__()
         if proprio and domain != "robot":
@@ -110,7 +113,7 @@ class IDMModule(L.LightningModule):
             raise ValueError(f"generated_fraction={generated_fraction} must be in [0, 1]")
         self.save_hyperparameters()
         # a str, not a Path, so that checkpoints load with torch.load(weights_only=True)
-        for name in ("ldm_ckpt", "ar_ckpt", "tokenizer_ckpt"):
+        for name in ("ldm_ckpt", "ar_ckpt", "tokenizer_ckpt", "init_ckpt"):
             self.hparams[name] = None if self.hparams[name] is None else str(self.hparams[name])
         self._generated: GeneratedInputs | RobotGeneratedInputs | None = None
         self.out_dim = board_size * board_size + 1 if domain == "go" else GRIPPER + 1
@@ -150,20 +153,43 @@ class IDMModule(L.LightningModule):
                 self._generated = RobotGeneratedInputs(
                     self.hparams.ar_ckpt, data_dir, self.hparams.tokenizer_ckpt
                 )
-        path = self.hparams.ldm_ckpt
-        if stage != "fit" or path is None:
+        if stage != "fit":
             return
-        if not Path(path).is_file():
+        path = self.hparams.ldm_ckpt
+        if path is not None:
+            self._take_ldm_table(Path(path))
+        if self.hparams.get("init_ckpt") is not None:
+            self._init_from(Path(self.hparams.init_ckpt))
+
+    def _take_ldm_table(self, path: Path) -> None:
+        """The LDM checkpoint's code table (and FSQ levels) in place of ``fsq_levels``'s."""
+        if not path.is_file():
             raise FileNotFoundError(
                 f"LDM checkpoint {path} not found: run 'make ldm' first "
                 f"(or set model.init_args.ldm_ckpt null to use fsq_levels)"
             )
-        table, levels = _ldm_code_table(Path(path))
+        table, levels = _ldm_code_table(path)
         if table.shape[1] != self.code_table.shape[1]:  # other number of levels: new code MLP
             first = self.model.code_mlp[0]
             self.model.code_mlp[0] = torch.nn.Linear(table.shape[1], first.out_features)
         self.code_table = table.to(self.code_table.device)
         self.hparams["fsq_levels"] = levels  # the LDM's levels win (saved for load_idm)
+
+    def _init_from(self, path: Path) -> None:
+        """Start from the weights of an IDM fit before (``init_ckpt``)."""
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"IDM init_ckpt {path} not found: fit that IDM first (videoworld fit --config "
+                "<its config>), or set model.init_args.init_ckpt null to train from scratch"
+            )
+        state = torch.load(path, map_location=self.code_table.device, weights_only=True)
+        theirs = state["state_dict"]
+        if not torch.equal(theirs["code_table"].to(self.code_table), self.code_table):
+            raise ValueError(
+                f"IDM init_ckpt {path} was fit on another LDM's codes (its code table differs "
+                f"from {self.hparams.ldm_ckpt}'s): refit it on this LDM's codes"
+            )
+        self.load_state_dict(theirs)
 
     # -- inputs --------------------------------------------------------------------------------
     def _pixels(self, frames: torch.Tensor) -> torch.Tensor:
@@ -377,6 +403,15 @@ class IDMModule(L.LightningModule):
         summary = self._labelled_summary()
         if summary is not None and self.logger is not None:
             self.logger.log_hyperparams({f"data/{k}": v for k, v in summary.items()})
+        dm = getattr(self.trainer, "datamodule", None)
+        if isinstance(self._generated, GeneratedInputs) and hasattr(dm, "dataset"):
+            # the AR's inputs for every labelled train sample and val sample, once, in large
+            # batches (the steps would otherwise generate them a few rows at a time)
+            splits = [(dm.hparams.val_split, False)]
+            if not dm.hparams.get("resampled", False):  # a resampled train stream never ends
+                splits.append((dm.hparams.train_split, True))
+            for split, train in splits:
+                self._generated.prefetch(dm.dataset(split, train))
 
     def _write_metrics(self, val: dict[str, Any]) -> None:
         if not self.trainer.is_global_zero or self.trainer.log_dir is None:
