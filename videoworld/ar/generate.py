@@ -11,9 +11,10 @@ Greedy decoding can also take a *draft* (speculative decoding with a guess inste
 model): for Go the guess for the next frame is the current frame, which a move changes in a few
 tokens only. A run of drafted slots is fed in one forward call; the greedy choices are checked
 against the draft and the cache is rolled back to the first disagreement, so the result is the
-greedy result. Runs are fed in blocks of at most ``DRAFT_BLOCK`` slots. Each row's greedy id at its own first disagreement replaces its guess there, so
-rows of a batch that disagree at different slots are mended in the same forward calls: about one
-call per disagreement *within a row*, not one per disagreement anywhere in the batch.
+greedy result. Runs are fed in blocks of at most ``DRAFT_BLOCK`` slots. Each row's greedy id at
+its own first disagreement replaces its guess there, so rows of a batch that disagree at
+different slots are mended in the same forward calls: about one call per disagreement *within a
+row*, not one per disagreement anywhere in the batch.
 
 :func:`branch_first_free` enumerates instead of sampling: it takes the k most likely ids of the
 first free slot (for Go, the first code z^1, which names the move) with their log-probabilities,

@@ -60,17 +60,23 @@ class GeneratedInputs:
     def __call__(self, keys: list[str], current: Tensor) -> tuple[Tensor, Tensor]:
         """Sample ``keys`` [B] and their current frames uint8 [B, 3, S, S] -> the AR's next frames
         uint8 [B, 3, S, S] and code ids [B, H], on ``current``'s device."""
+        self._make(keys, current, self.batch_size)
+        nxt = torch.stack([self._cache[k][0] for k in keys]).to(current.device)
+        codes = torch.stack([self._cache[k][1] for k in keys]).to(current.device)
+        return nxt, codes
+
+    @torch.no_grad()
+    def _make(self, keys: list[str], current: Tensor, batch_size: int) -> int:
+        """Generate and keep the inputs of the ``keys`` not kept yet; returns how many."""
         todo = [i for i, k in enumerate(keys) if k not in self._cache]
-        for start in range(0, len(todo), self.batch_size):
-            rows = todo[start : start + self.batch_size]
+        for start in range(0, len(todo), batch_size):
+            rows = todo[start : start + batch_size]
             frames = current[rows].cpu()
             gen = self.ar.generate_move(self.ar.tokenizer.encode(frames))
             nxt = (gen["next_frame"].clamp(0, 1) * 255).round().to(torch.uint8).cpu()
             for j, i in enumerate(rows):
                 self._cache[keys[i]] = (nxt[j], gen["codes"][j].cpu())
-        nxt = torch.stack([self._cache[k][0] for k in keys]).to(current.device)
-        codes = torch.stack([self._cache[k][1] for k in keys]).to(current.device)
-        return nxt, codes
+        return len(todo)
 
     def prefetch(self, samples: Iterable[dict], batch_size: int = 256) -> int:
         """Generate (and keep) the inputs of every sample (``__key__``, ``frames`` [T, 3, S, S]
@@ -83,17 +89,9 @@ class GeneratedInputs:
                 keys.append(sample["__key__"])
                 frames.append(sample["frames"][0])
             if len(keys) == batch_size:
-                n += self._fill(keys, frames, batch_size)
+                n += self._make(keys, torch.stack(frames), batch_size)
                 keys, frames = [], []
-        return n + (self._fill(keys, frames, batch_size) if keys else 0)
-
-    def _fill(self, keys: list[str], frames: list[Tensor], batch_size: int) -> int:
-        size, self.batch_size = self.batch_size, batch_size
-        try:
-            self(keys, torch.stack(frames))
-        finally:
-            self.batch_size = size
-        return len(keys)
+        return n + (self._make(keys, torch.stack(frames), batch_size) if keys else 0)
 
 
 class RobotGeneratedInputs:
