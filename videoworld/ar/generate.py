@@ -32,8 +32,9 @@ from videoworld.ar.model import Transformer
 from videoworld.ar.vocab import Slot
 
 # drafted slots fed in one forward call at most: a wrong guess re-feeds the rest of its block, so
-# short blocks waste less. Go agent, 8 rows (a board's symmetries), 1 thread, main-job AR
-# (session 21): 198-270 ms a move unbounded, 142-161 at 16, 136-148 at 8, 148-183 at 4.
+# short blocks waste less. `python -m benchmarks.go_draft_block` (8 rows: a board's symmetries,
+# 1 thread, session 21's main-job AR): 173-232 ms a move unbounded, 136-222 at 16, 126-139 at 8,
+# 137-151 at 4.
 DRAFT_BLOCK = 8
 
 

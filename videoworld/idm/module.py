@@ -158,7 +158,7 @@ class IDMModule(L.LightningModule):
         path = self.hparams.ldm_ckpt
         if path is not None:
             self._take_ldm_table(Path(path))
-        if self.hparams.get("init_ckpt") is not None:
+        if self.hparams.init_ckpt is not None:
             self._init_from(Path(self.hparams.init_ckpt))
 
     def _take_ldm_table(self, path: Path) -> None:
