@@ -83,7 +83,10 @@ seed_everything: 0
 trainer:
   accelerator: cpu
   devices: 1
-  precision: 32-true
+  # bf16-mixed (session 22): FSQ stays fp32 (LatentDynamicsModel.quantize). The same 3000 steps on
+  # session 21's frames, 1 thread: val mse_ratio 0.125 (fp32: 0.129), next board 95.1% (95.1%),
+  # 0.25-0.32 s a step against 0.40-0.48 (docs/BENCHMARKS.md, "Go main job", session 22)
+  precision: bf16-mixed
   max_steps: 3000
   val_check_interval: 1000
   check_val_every_n_epoch: null

@@ -365,3 +365,64 @@ def test_change_weighted_mse_counts_changed_pixels_more():
         change_weighted_mse(on_change, x, 0.0), change_weighted_mse(elsewhere, x, 0.0)
     )
     assert change_weighted_mse(on_change, x, 10.0) > 5 * change_weighted_mse(elsewhere, x, 10.0)
+
+
+def test_quantize_is_fp32_under_bf16_autocast():
+    """bf16-mixed fits must not move the codes: FSQ's projection runs in fp32 under autocast."""
+    model = tiny_model(change_values=True, code_batchnorm=True, fsq_batchnorm=True)
+    z = torch.randn(64, model.H, model.qformer.queries.shape[1]) * 3
+    with torch.no_grad():
+        zq, ids = model.quantize(z)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            zq_bf16, ids_bf16 = model.quantize(z)
+    assert zq_bf16.dtype == torch.float32 and torch.equal(ids_bf16, ids)
+    torch.testing.assert_close(zq_bf16, zq)
+
+
+def test_bf16_fit_with_fused_adamw_clips_the_gradients(frames_root, monkeypatch):
+    """Lightning's mixed-precision plugin refuses to clip for a fused optimiser; bf16-mixed has no
+    loss scaler, so the LDM clips as in fp32 (the clipped norm is at most gradient_clip_val)."""
+    import lightning as L
+
+    from videoworld.ldm import module as ldm_module
+
+    norms = []
+    clip = ldm_module.Precision.clip_gradients
+
+    def spy(plugin, optimizer, clip_val, algorithm):
+        clip(plugin, optimizer, clip_val, algorithm)
+        grads = [p.grad for g in optimizer.param_groups for p in g["params"] if p.grad is not None]
+        norms.append(float(torch.linalg.vector_norm(torch.stack([g.norm() for g in grads]))))
+
+    monkeypatch.setattr(ldm_module.Precision, "clip_gradients", staticmethod(spy))
+    module = LDMModule(**{**smoke_model_args(), "board_reader": None, "fused_adamw": True})
+    trainer = L.Trainer(
+        accelerator="cpu",
+        precision="bf16-mixed",
+        max_steps=2,
+        gradient_clip_val=1e-3,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        limit_val_batches=0,
+    )
+    trainer.fit(module, datamodule=LDMData(data_dir=frames_root / "go", batch_size=2))
+    assert trainer.global_step == 2 and len(norms) == 2
+    assert max(norms) <= 1e-3 * 1.01
+
+
+def test_codes_are_fp32_under_autocast():
+    """The exports run under the fit's precision; the eval's video-only agent codes clips in fp32:
+    both must take the same path (the encoder in fp32: a bf16 one flips ~1% of a trained LDM's
+    ids), whichever autocast is on."""
+    module = LDMModule(**{**smoke_model_args(), "board_reader": None}).eval()
+    frames = torch.randint(0, 256, (8, 1 + module.H, 3, TINY_SIZE, TINY_SIZE), dtype=torch.uint8)
+    dtypes = []
+    module.model.encoder.register_forward_hook(lambda m, i, out: dtypes.append(out.dtype))
+    ids = module.codes(frames)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        assert torch.equal(module.codes(frames), ids)
+        exported = module.predict_step({"frames": frames}, 0)["codes.npy"]
+    assert torch.equal(torch.from_numpy(exported).long(), ids)
+    assert dtypes == [torch.float32] * 3

@@ -34,31 +34,13 @@ import lightning as L
 import torch
 import torch.nn.functional as F
 from einops import rearrange
-from torchmetrics import Metric
 
 from videoworld.envs.proprio import PROPRIO_DIM, proprio_features
 from videoworld.idm.generated import GeneratedInputs, RobotGeneratedInputs
+from videoworld.idm.metrics import CONTINUOUS_NAMES, GRIPPER, Sums, go_summary, robot_summary
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
 
-GRIPPER = 6  # index of the gripper in the 7-D action
-CONTINUOUS_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 METRICS_FILE = "idm_metrics.json"
-
-
-class _Sums(Metric):
-    """Running sums of a [D] vector and a sample count, reduced over DDP ranks."""
-
-    def __init__(self, dim: int) -> None:
-        super().__init__()
-        self.add_state("total", torch.zeros(dim, dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("n", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
-
-    def update(self, values: torch.Tensor) -> None:  # values [B, D]
-        self.total += values.detach().double().sum(0)
-        self.n += values.shape[0]
-
-    def compute(self) -> torch.Tensor:
-        return self.total / self.n.clamp(min=1)
 
 
 def _ldm_code_table(path: Path) -> tuple[torch.Tensor, list[int]]:
@@ -129,10 +111,10 @@ class IDMModule(L.LightningModule):
             state_dim=PROPRIO_DIM if proprio else 0,
         )
         if domain == "go":
-            self.acc, self.reader_acc, self.gen_acc = _Sums(1), _Sums(1), _Sums(1)
+            self.acc, self.reader_acc, self.gen_acc = Sums(1), Sums(1), Sums(1)
         else:
-            self.sq_err, self.grip_acc, self.gen_err = _Sums(GRIPPER + 1), _Sums(1), _Sums(1)
-        self.val_loss = _Sums(1)
+            self.sq_err, self.grip_acc, self.gen_err = Sums(GRIPPER + 1), Sums(1), Sums(1)
+        self.val_loss = Sums(1)
         self._reader_note: str | None = None
         self._train_loss: list[float] = []  # first and latest train loss of this run
 
@@ -364,32 +346,14 @@ class IDMModule(L.LightningModule):
             "samples": int(self.val_loss.n.item()),
         }
         if self.hparams.domain == "go":
-            val["move_accuracy_true_next_frame"] = self.acc.compute().item()
-            val["reader_accuracy"] = (
-                self.reader_acc.compute().item() if self.reader_acc.n.item() else None
-            )
-            self.log("val/move_acc", val["move_accuracy_true_next_frame"])
-            if self.gen_acc.n.item():
-                val["move_accuracy_generated"] = self.gen_acc.compute().item()
-                self.log("val/move_acc_generated", val["move_accuracy_generated"])
-            if self._reader_note is not None:
-                val["reader_note"] = self._reader_note
-            if val["reader_accuracy"] is not None:
-                self.log("val/reader_acc", val["reader_accuracy"])
             metrics = (self.acc, self.reader_acc, self.gen_acc)
+            record, logs = go_summary(*metrics, self._reader_note)
         else:
-            mse = self.sq_err.compute()
-            names = (*CONTINUOUS_NAMES, "gripper")
-            val["mse_per_dim"] = {n: v.item() for n, v in zip(names, mse)}
-            val["mse_continuous_mean"] = mse[:GRIPPER].mean().item()
-            val["gripper_accuracy"] = self.grip_acc.compute().item()
-            for n, v in val["mse_per_dim"].items():
-                self.log(f"val/mse_{n}", v)
-            self.log("val/gripper_acc", val["gripper_accuracy"])
-            if self.gen_err.n.item():
-                val["mse_generated_continuous_mean"] = self.gen_err.compute().item()
-                self.log("val/mse_generated", val["mse_generated_continuous_mean"])
             metrics = (self.sq_err, self.grip_acc, self.gen_err)
+            record, logs = robot_summary(*metrics)
+        val.update(record)
+        for name, value in logs.items():
+            self.log(name, value)
         for m in (*metrics, self.val_loss):
             m.reset()
         if not self.trainer.sanity_checking:

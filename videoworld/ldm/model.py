@@ -365,7 +365,14 @@ class LatentDynamicsModel(nn.Module):
         return self.qformer(f), f
 
     def quantize(self, z: Tensor) -> tuple[Tensor, Tensor]:
-        """z [B, H, C] -> (quantised z projected back to C, ids [B, H] long)."""
+        """z [B, H, C] -> (quantised z projected back to C, ids [B, H] long).
+
+        Always in fp32, also under bf16 autocast (``precision: bf16-mixed``): a bf16
+        ``project_in`` would round values near FSQ's bin edges and move codes with the precision."""
+        with torch.autocast(z.device.type, enabled=False):
+            return self._quantize(z.float())
+
+    def _quantize(self, z: Tensor) -> tuple[Tensor, Tensor]:
         if self.fsq_bn is None:
             zq, ids = self.fsq(z.float())
             return zq, ids.long()

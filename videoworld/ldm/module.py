@@ -18,6 +18,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from einops import rearrange
+from lightning.pytorch.plugins.precision import Precision
+from lightning.pytorch.utilities.enums import GradClipAlgorithmType
 from torch import Tensor
 
 from videoworld.ldm.evidence import Evidence, load_reader, plot_projection, to_uint8
@@ -169,10 +171,15 @@ class LDMModule(L.LightningModule):
 
     @torch.no_grad()
     def codes(self, frames: Tensor) -> Tensor:
-        """Clips uint8 [B, 1+H, 3, S, S] -> code ids [B, H] long (z^h sees frames 0..h only)."""
+        """Clips uint8 [B, 1+H, 3, S, S] -> code ids [B, H] long (z^h sees frames 0..h only).
+
+        In fp32 also under autocast: the exported codes (``predict`` runs under the fit's
+        precision) then equal those that the eval's video-only agent computes without autocast
+        (a bf16 encoder flips 1.2% of the ids, session 22)."""
         self._check_frames(frames)
-        z, _ = self.model.encode(to_float(frames).to(self.device))
-        return self.model.quantize(z)[1]
+        with torch.autocast(self.device.type, enabled=False):
+            z, _ = self.model.encode(to_float(frames).to(self.device))
+            return self.model.quantize(z)[1]
 
     def ids_to_codes(self, ids: Tensor) -> Tensor:
         """Code ids [B, H] -> FSQ code vectors [B, H, len(levels)] in [-1, 1]."""
@@ -230,6 +237,27 @@ class LDMModule(L.LightningModule):
         self.log_dict({f"train/{k}": v for k, v in logs.items()}, prog_bar=False)
         self.log("train/lr", self.optimizers().param_groups[0]["lr"])
         return loss
+
+    def configure_gradient_clipping(
+        self,
+        optimizer: torch.optim.Optimizer,
+        gradient_clip_val: float | None = None,
+        gradient_clip_algorithm: str | None = None,
+    ) -> None:
+        """Lightning's mixed-precision plugin refuses to clip for a fused optimizer, which unscales
+        a loss scaler's gradients inside its step. bf16-mixed has no scaler, so the gradients are
+        already the true ones: clip them as the fp32 plugin does. With a scaler (16-mixed) the
+        refusal stands (set ``fused_adamw: false`` there)."""
+        plugin = self.trainer.precision_plugin
+        if gradient_clip_val and getattr(plugin, "scaler", "none kept") is None:
+            Precision.clip_gradients(
+                plugin,
+                optimizer,
+                gradient_clip_val,
+                GradClipAlgorithmType(gradient_clip_algorithm or "norm"),
+            )
+            return
+        super().configure_gradient_clipping(optimizer, gradient_clip_val, gradient_clip_algorithm)
 
     def configure_optimizers(self):
         hp = self.hparams
