@@ -153,9 +153,11 @@ def test_make_all_lanes_share_the_cores(jobs, tmp_path):
 
 
 def test_paper_tier_runs_one_stage_at_a_time(tmp_path):
-    # only the commands matter here: the paper tier has no eval config, so `make -n` stops there
-    out = _dry_all(tmp_path, "TIER=paper").stdout
+    dry = _dry_all(tmp_path, "TIER=paper")
+    assert dry.returncode == 0, dry.stderr
+    out = dry.stdout
     (sub_make,) = [x for x in out.splitlines() if x.startswith("make --no-print-directory -j")]
     assert sub_make.startswith("make --no-print-directory -j1 "), out
     assert "videoworld fit --config configs/paper/ldm.yaml" in out
+    assert "videoworld test --config configs/paper/eval.yaml" in out  # the chain ends in the eval
     assert "OMP_NUM_THREADS" not in out, out

@@ -158,6 +158,7 @@ class VideoWorldAgent:
                 f"branch must be >= 0 and needs mover 'idm' (move probabilities), got branch "
                 f"{branch} with mover {mover!r}"
             )
+        self.seed = seed
         self.generator = torch.Generator().manual_seed(seed)
         self.video_only = not ar.layout.with_codes
         # branch enumerates the move code z^1: a video-only AR (ldm: none) has none, and decodes
@@ -170,18 +171,33 @@ class VideoWorldAgent:
                 "(pass ldm=load_ldm(ldm_ckpt), or use mover: reader)"
             )
 
+    @property
+    def device(self) -> torch.device:
+        return self.ar.device
+
+    def to(self, device: str | torch.device) -> VideoWorldAgent:
+        """The models on ``device`` (the AR's tokenizer follows the AR); boards still come in and
+        results go out on the CPU. The sampling generator restarts from ``seed`` there."""
+        device = torch.device(device)
+        for model in (self.ar, self.idm, self.ldm):
+            if model is not None:
+                model.to(device)
+        self.generator = torch.Generator(device).manual_seed(self.seed)
+        return self
+
     @torch.no_grad()
     def propose(
         self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0
     ) -> dict[str, torch.Tensor]:
         """Frames uint8 [B, 3, S, S] of Black-to-move boards -> move ``logits`` [B, 82] (or reader
-        moves as one-hot), the generated ``next_frame`` and ``codes`` (with ``branch``: the log
-        of the pooled move probabilities, and the most likely branch's frame and codes; with
-        ``symmetries``: the log of the move probabilities averaged over the turned copies)."""
+        moves as one-hot), the generated ``next_frame`` and ``codes``, all on the CPU whatever
+        the models' device (with ``branch``: the log of the pooled move probabilities, and the
+        most likely branch's frame and codes; with ``symmetries``: the log of the move
+        probabilities averaged over the turned copies)."""
         n = self.symmetries
         if n == 1:
             return self._propose(frames, temperature, top_k)
-        hwc = rearrange(frames, "b c y x -> b y x c").numpy()
+        hwc = rearrange(frames.cpu(), "b c y x -> b y x c").numpy()
         turned = np.stack([symmetry_frames(hwc, k) for k in range(n)])  # [n, B, S, S, 3]
         batch = torch.from_numpy(rearrange(turned, "n b y x c -> (n b) c y x")).contiguous()
         out = self._propose(batch, temperature, top_k)
@@ -200,6 +216,7 @@ class VideoWorldAgent:
         self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0
     ) -> dict[str, torch.Tensor]:
         """:meth:`propose` for one orientation of each board."""
+        frames = frames.to(self.device)
         tokens = self.tokenizer.encode(frames)
         k = self.branch if temperature <= 0 else 0
         gen = self.ar.generate_move(
@@ -215,9 +232,9 @@ class VideoWorldAgent:
         if self.mover == "reader":
             logits = torch.full((frames.shape[0], PASS + 1), -1e9)
             for i in range(frames.shape[0]):
-                before = read_board(frames[i].permute(1, 2, 0).numpy()).grid
+                before = read_board(frames[i].permute(1, 2, 0).cpu().numpy()).grid
                 after_img = (
-                    (next_frame[i].clamp(0, 1) * 255).round().byte().permute(1, 2, 0).numpy()
+                    (next_frame[i].clamp(0, 1) * 255).round().byte().permute(1, 2, 0).cpu().numpy()
                 )
                 move = move_between(before, read_board(after_img).grid)
                 logits[i, PASS if move in (None, "unknown") else move_to_class(move)] = 0.0
@@ -228,11 +245,13 @@ class VideoWorldAgent:
                 clip = torch.cat(
                     [frames[:, None], repeat(pred, "b c y x -> b t c y x", t=self.ldm.H)], 1
                 )
-                codes = self.ldm.codes(clip).cpu()
+                codes = self.ldm.codes(clip)
             logits = self.idm.predict_move(next_frame, codes, frames)
-        codes = gen.get("codes")
+        logits, next_frame, codes = (
+            None if t is None else t.cpu() for t in (logits, next_frame, gen.get("codes"))
+        )
         if k:  # pool the branches' move probabilities, weighted by P(z^1) within the top k
-            weight = torch.softmax(gen["branch_logprob"].float(), -1)
+            weight = torch.softmax(gen["branch_logprob"].float().cpu(), -1)
             probs = rearrange(torch.softmax(logits.float(), -1), "(b k) m -> b k m", k=k)
             logits = torch.einsum("bk,bkm->bm", weight, probs).clamp_min(1e-12).log()
             next_frame = next_frame[::k]
@@ -315,11 +334,13 @@ class VideoWorldPlayer:
         eye_guard: bool | None = None,
         symmetries: int | None = None,
         tokenizer_ckpt: str | None = None,
+        device: str = "cpu",
     ) -> None:
         """Unset arguments come from ``config`` (an eval YAML, default ``configs/eval.yaml``:
         its ``model.init_args``), whose paths follow ``$VW_RUNS`` (the main job's ``runs/go``).
         The config's ``tokenizer_ckpt`` is used only with its ``ar_ckpt``; an ``ar_ckpt`` given
-        here keeps its own tokenizer unless ``tokenizer_ckpt`` is given too."""
+        here keeps its own tokenizer unless ``tokenizer_ckpt`` is given too. ``device``: where
+        the models run (the arena's ``arena_device``)."""
         spec = eval_model_args(config)
         if tokenizer_ckpt is None and ar_ckpt is None:  # the config's paths go together
             tokenizer_ckpt = spec.get("tokenizer_ckpt")
@@ -354,7 +375,7 @@ class VideoWorldPlayer:
             branch=branch,
             eye_guard=eye_guard,
             symmetries=symmetries,
-        )
+        ).to(device)
         self.last_stats: dict[str, Any] = {}
 
     def reset(self, size: int, komi: float) -> None:

@@ -77,6 +77,9 @@ class GoEvalModule(L.LightningModule):
         opponents: arena opponents of each agent, names from :data:`OPPONENTS`.
         ladder: extra reference pairings played among opponents (anchor the Elo scale).
         arena_workers: processes playing games in parallel.
+        arena_device: where the arena's agents run (``cpu``, or e.g. ``cuda`` for the paper
+            tier's models; each worker process loads its own copy). The offline positions run on
+            the trainer's device.
         report: where the markdown report goes (JSON and PNGs beside it).
     """
 
@@ -100,6 +103,7 @@ class GoEvalModule(L.LightningModule):
             ("gnugo-l5", "gnugo-l10"),
         ),
         arena_workers: int = 2,
+        arena_device: str = "cpu",
         max_moves: int = 250,
         referee: bool = True,
         report: Path = Path("runs/go/report.md"),
@@ -133,6 +137,7 @@ class GoEvalModule(L.LightningModule):
                 "branch": hp.branch,
                 "eye_guard": hp.eye_guard,
                 "symmetries": hp.symmetries,
+                "device": hp.arena_device,
                 "name": "videoworld",
             }
         }
@@ -166,6 +171,10 @@ class GoEvalModule(L.LightningModule):
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
 
+    def on_test_start(self) -> None:
+        for agent in self.agents.values():  # not submodules: Lightning does not move them
+            agent.to(self.device)
+
     # ------------------------------------------------------------------ steps
     def test_step(self, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> None:
         if dataloader_idx == 0:
@@ -174,7 +183,7 @@ class GoEvalModule(L.LightningModule):
             self._arena(batch)
 
     def _positions(self, batch: dict, batch_idx: int) -> None:
-        frames = batch["frames"]  # [B, 2, 3, S, S] uint8: x_t and the true x_{t+1}
+        frames = batch["frames"].cpu()  # [B, 2, 3, S, S] uint8: x_t and the true x_{t+1}
         boards = [board_of(m) for m in batch["meta"]]
         # the game's move, read off the true next frame (evaluation may): the IDM's reader baseline
         played = [
