@@ -18,7 +18,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from einops import rearrange
-from lightning.pytorch.plugins.precision import Precision
+from lightning.pytorch.plugins.precision import MixedPrecision, Precision
 from lightning.pytorch.utilities.enums import GradClipAlgorithmType
 from torch import Tensor
 
@@ -247,9 +247,9 @@ class LDMModule(L.LightningModule):
         """Lightning's mixed-precision plugin refuses to clip for a fused optimizer, which unscales
         a loss scaler's gradients inside its step. bf16-mixed has no scaler, so the gradients are
         already the true ones: clip them as the fp32 plugin does. With a scaler (16-mixed) the
-        refusal stands (set ``fused_adamw: false`` there)."""
+        refusal stands (set ``fused_adamw: false`` there), as do other plugins' own rules (FSDP)."""
         plugin = self.trainer.precision_plugin
-        if gradient_clip_val and getattr(plugin, "scaler", "none kept") is None:
+        if gradient_clip_val and type(plugin) is MixedPrecision and plugin.scaler is None:
             Precision.clip_gradients(
                 plugin,
                 optimizer,
