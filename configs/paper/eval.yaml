@@ -2,8 +2,8 @@
 # arena at scale. One GPU: the test positions (256 px renders of the same 721) run on the
 # trainer's device; each arena worker loads its own copy of the agents on `arena_device`, and
 # GNU Go (the opponent and referee) runs on the node's CPU cores. `make eval TIER=paper`.
-# 100 games a pairing (50 with each colour) give Elo intervals about a third as wide as the
-# CPU default's 10. Not run yet on a GPU in this project (no device was lent when it was written).
+# 100 games a pairing (50 with each colour), ten times the CPU default's. Not run yet on a GPU
+# in this project (no device was lent when it was written).
 seed_everything: 0
 trainer:
   accelerator: gpu

@@ -247,9 +247,8 @@ class VideoWorldAgent:
                 )
                 codes = self.ldm.codes(clip)
             logits = self.idm.predict_move(next_frame, codes, frames)
-        logits, next_frame, codes = (
-            None if t is None else t.cpu() for t in (logits, next_frame, gen.get("codes"))
-        )
+        logits, next_frame, codes = logits.cpu(), next_frame.cpu(), gen.get("codes")
+        codes = None if codes is None else codes.cpu()
         if k:  # pool the branches' move probabilities, weighted by P(z^1) within the top k
             weight = torch.softmax(gen["branch_logprob"].float().cpu(), -1)
             probs = rearrange(torch.softmax(logits.float(), -1), "(b k) m -> b k m", k=k)
