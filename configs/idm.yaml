@@ -27,6 +27,14 @@ model:
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
     ar_ckpt: "${oc.env:VW_RUNS,runs}/go/ar/checkpoints/best.ckpt"  # its generated inputs (issue 7)
     generated_fraction: 0.5  # share of each training batch with the AR's next frame and codes
+    # consistent (session 23): a generated row counts only where the AR's move code z^1 is the
+    # true clip's, so its frame shows the move it is labelled with. With `label` (every row, the
+    # true move) the IDM learned to guess moves from x_t where the AR drew another: a policy of
+    # its own, from labels. On session 22's checkpoints, IDM seeds 0 / 1, offline eval:
+    #   label:      VideoWorld Best-Action 9.4 / 11.8%, video-only 8.0 / 13.3%, legal 90.2 / 97.5%
+    #   consistent: VideoWorld Best-Action 11.8 / 11.5%, video-only 6.7 / 6.7%, legal 99.9 / 98.9%
+    # (docs/BENCHMARKS.md, "Go main job", session 23)
+    generated_target: consistent
     fsq_levels: [4, 4, 4, 4, 4, 4]  # fallback only: the LDM checkpoint's levels win
     board_size: 9
     stack_current: true      # x_t stacked before x_{t+1}: 6 input channels

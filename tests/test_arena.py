@@ -94,3 +94,72 @@ def test_move_scores_count_the_game_move_and_passes():
     out = scores.as_dict()
     assert out["game_move_positions"] == 2 and out["game_move_acc_pct"] == 50.0
     assert abs(out["pass_pct"] - 100 / 3) < 1e-9
+
+
+def _hits(pattern: list[tuple[bool, bool, int]]) -> tuple[dict, dict]:
+    """Two agents' hits over positions named p0, p1, ...: ``(a, b, count)`` runs."""
+    a, b = {}, {}
+    for hit_a, hit_b, count in pattern:
+        for _ in range(count):
+            key = f"p{len(a)}"
+            a[key], b[key] = hit_a, hit_b
+    return a, b
+
+
+def test_paired_difference_counts_the_discordant_positions():
+    from videoworld.evaluate.go_metrics import paired_difference
+
+    a, b = _hits([(True, False, 10), (False, True, 4), (True, True, 20), (False, False, 66)])
+    out = paired_difference(a, b)
+    assert (out["positions"], out["a_only"], out["b_only"]) == (100, 10, 4)
+    assert out["diff_pct"] == pytest.approx(6.0)
+    half = 100 * 1.96 * ((0.14 - 0.06**2) / 100) ** 0.5  # paired proportions, by hand
+    assert out["lo_pct"] == pytest.approx(6.0 - half) and out["hi_pct"] == pytest.approx(6.0 + half)
+    # McNemar's exact test: P(X <= 4) for X ~ Binomial(14, 1/2), both tails
+    assert out["p_value"] == pytest.approx(2 * (1 + 14 + 91 + 364 + 1001) / 2**14)
+    back = paired_difference(b, a)
+    assert back["diff_pct"] == pytest.approx(-6.0) and back["p_value"] == out["p_value"]
+    # only the positions both agents saw count
+    a["extra"] = True
+    assert paired_difference(a, b)["positions"] == 100
+    with pytest.raises(ValueError, match="no key in common"):
+        paired_difference({"x": True}, {"y": False})
+
+
+def test_move_scores_keep_each_positions_hit_under_its_key():
+    from videoworld.evaluate.go_metrics import MoveScores
+
+    best = to_vertex((2, 3))
+    scores, oracle = MoveScores(), {"best": best, "top_moves": [[best, 10.0]]}
+    scores.add(Board(9), (2, 3), oracle, key="g000001_p004")
+    scores.add(Board(9), None, oracle, key="g000001_p006")
+    scores.add(Board(9), (4, 4), oracle)  # no key: its index
+    assert scores.hits == {"g000001_p004": True, "g000001_p006": False, "2": False}
+    scores.add(Board(9), None, {"best": "PASS", "top_moves": []}, key="g000001_p040")
+    out = scores.as_dict()  # the pass at the game's end counts, but not among the stones
+    assert out["best_action_acc_pct"] == 50.0 and out["stone_positions"] == 3
+    assert out["best_action_stone_pct"] == pytest.approx(100 / 3)
+
+
+def test_report_states_the_claim_and_each_floor():
+    from videoworld.evaluate.go_metrics import paired_difference
+    from videoworld.evaluate.report import claim_lines
+
+    a, b = _hits([(True, False, 10), (False, True, 4), (True, True, 20), (False, False, 66)])
+    results = {
+        "offline": {"videoworld": {"legal_pct": 90.15}},
+        "arena": {"pairs": {"videoworld vs random": {"games": 10, "wins": 0.0, "win_rate": 0.0}}},
+        "claim": paired_difference(a, b),
+    }
+    text = "\n".join(claim_lines(results))
+    assert "**+6.0 points**" in text and "only VideoWorld found the best move on 10" in text
+    assert "The interval includes 0" in text  # [-1.2, +13.2]
+    assert "| VideoWorld legal first try >= 99% (offline) | 90.2% | **not met** |" in text
+    assert "| 0 of 10 (0%) | **not met** |" in text
+    assert "| +6.0 points | met (the interval includes 0) |" in text
+    results["offline"]["videoworld"]["legal_pct"] = 99.5
+    results["arena"]["pairs"]["videoworld vs random"].update(wins=10.0, win_rate=1.0)
+    results["claim"] = paired_difference(*_hits([(True, False, 30), (False, False, 70)]))
+    text = "\n".join(claim_lines(results))
+    assert "**not met**" not in text and "The interval excludes 0" in text
+    assert claim_lines({}) == []

@@ -100,7 +100,7 @@ def test_missing_ldm_checkpoint_says_what_to_run(tmp_path):
 
 def test_generated_inputs_fail_clearly(tmp_path):
     """A missing AR checkpoint names its make target (Go and robot); the fraction must be a
-    share."""
+    share, and the target of generated rows a known one."""
     with pytest.raises(FileNotFoundError, match="make ar"):
         IDMModule(ar_ckpt=tmp_path / "nope.ckpt", hidden=32).setup("fit")
     from videoworld.idm.generated import RobotGeneratedInputs
@@ -111,6 +111,10 @@ def test_generated_inputs_fail_clearly(tmp_path):
         IDMModule(domain="robot", ar_ckpt=tmp_path / "ar.ckpt", hidden=32).setup("fit")
     with pytest.raises(ValueError, match="generated_fraction"):
         IDMModule(generated_fraction=1.5, hidden=32)
+    with pytest.raises(ValueError, match="'label' or 'consistent', got 'true'"):
+        IDMModule(generated_target="true", hidden=32)
+    with pytest.raises(ValueError, match="use 'label' for the robot"):
+        IDMModule(domain="robot", generated_target="consistent", hidden=32)
 
 
 def test_init_ckpt_starts_the_fit_from_a_pre_training(tmp_path):

@@ -54,6 +54,10 @@ def test_smoke_chain_writes_every_artifact(smoke_pipeline):
     assert results["offline"]["videoworld"]["positions"] > 0
     assert results["offline"]["videoworld"]["game_move_positions"] > 0
     assert results["arena"]["games"] > 0
+    claim = results["claim"]  # VideoWorld minus video-only, over the same positions
+    assert claim["positions"] == results["offline"]["video-only"]["positions"] > 0
+    assert claim["lo_pct"] <= claim["diff_pct"] <= claim["hi_pct"]
+    assert "## The central claim and the floors" in report
     idm = json.loads((runs / "idm" / "idm_metrics.json").read_text())["val"]
     assert 0.0 <= idm["move_accuracy_generated"] <= 1.0  # the IDM scored on the AR's own outputs
 
@@ -201,3 +205,48 @@ def test_idm_prefetch_equals_generating_in_the_steps(smoke_pipeline):
     frames_b, codes_b = GeneratedInputs(ar, batch_size=2)(keys, current)
     assert torch.equal(codes_a, codes_b)
     assert (frames_a.int() - frames_b.int()).abs().max() <= 1  # the decoder's batch rounding
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_consistent_generated_target_drops_rows_whose_move_code_differs(smoke_pipeline):
+    """``generated_target: consistent`` keeps a generated row in the IDM's loss only where the
+    AR's z^1 is the true clip's; true rows always count, and ``label`` keeps every row."""
+    import torch.nn.functional as F
+
+    from videoworld.idm.data import IDMData
+    from videoworld.idm.module import IDMModule
+
+    runs, data = smoke_pipeline["runs"], smoke_pipeline["data"]
+    batch = next(iter(IDMData(data_dir=data, domain="go", batch_size=8).val_dataloader()))
+    ckpts = {
+        "ar_ckpt": runs / "ar" / "checkpoints" / "best.ckpt",
+        "ldm_ckpt": runs / "ldm" / "checkpoints" / "best.ckpt",
+    }
+    losses = {}
+    for target in ("consistent", "label"):
+        torch.manual_seed(0)
+        idm = IDMModule(hidden=32, generated_fraction=0.5, generated_target=target, **ckpts)
+        idm.setup("fit")  # the frozen AR as the source of generated inputs, the LDM's table
+        idm.log = lambda *a, **k: None  # no Trainer here
+        if target == "consistent":  # one generated row made consistent, one not, by hand
+            _, g_codes = idm._generated(batch["__key__"][:4], batch["frames"][:4, 0])
+            vocab = idm.code_table.shape[0]
+            batch["codes"][0, 0] = g_codes[0, 0]
+            batch["codes"][1, 0] = (g_codes[1, 0] + 1) % vocab
+            keep = torch.ones(8, dtype=torch.bool)
+            keep[:4] = g_codes[:, 0] == batch["codes"][:4, 0]
+            assert keep[0] and not keep[1]
+            assert torch.equal(idm._consistent(batch, 4), keep)
+        else:
+            keep = torch.ones(8, dtype=torch.bool)
+        with torch.no_grad():
+            out, losses[target] = idm._outputs(batch, 4), idm.training_step(batch, 0)
+        assert torch.allclose(losses[target], F.cross_entropy(out[keep], batch["move"][keep]))
+    assert not torch.allclose(losses["consistent"], losses["label"])
+    # every row generated and none consistent: a zero loss, not NaN
+    idm.hparams.generated_fraction, idm.hparams.generated_target = 1.0, "consistent"
+    _, g_codes = idm._generated(batch["__key__"], batch["frames"][:, 0])
+    batch["codes"][:, 0] = (g_codes[:, 0] + 1) % idm.code_table.shape[0]
+    with torch.no_grad():
+        assert idm.training_step(batch, 0).item() == 0.0

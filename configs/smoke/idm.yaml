@@ -29,6 +29,7 @@ model:
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
     ar_ckpt: "${oc.env:VW_RUNS,runs}/go/ar/checkpoints/best.ckpt"  # its generated inputs (issue 7)
     generated_fraction: 0.5  # share of each training batch with the AR's next frame and codes
+    generated_target: consistent  # generated rows whose z^1 is the true clip's (as default)
     fsq_levels: [8, 5, 5, 5]  # fallback only: the LDM checkpoint's levels win
     board_size: 9
     stack_current: true

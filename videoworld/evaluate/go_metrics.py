@@ -2,7 +2,9 @@
 
 - Legal rate: share of first-try proposals that are legal moves.
 - Best-Action Acc: share of positions where the move equals the oracle's best move (GNU Go
-  level 10's ``reg_genmove``; the paper's oracle is KataGo-9d).
+  level 10's ``reg_genmove``; the paper's oracle is KataGo-9d). Where the game is over the best
+  move is a pass, and an agent that always passes scores on those positions, so Best-Action
+  Acc on stones is also given: over the positions whose best move is a stone.
 - Game move: share of positions where the move equals the one played in the game (read off the
   true next frame by the pixel reader): issue 7's IDM accuracy given the AR's generated frame
   and codes, the closed-loop counterpart of the IDM's accuracy given the true next frame.
@@ -12,11 +14,17 @@
   (GNU Go's ``top_moves`` values; 0 when the move is not among them). The paper uses KataGo's
   policy prior instead; where the best move has no positive value (late endgame) the ratio is 1
   for the best move and 0 otherwise.
+
+The paper's central claim, reproduced small (Table 1: VideoWorld against the video-only
+transformer), is the difference of two agents' Best-Action Acc on the same positions:
+:func:`paired_difference` gives it with a 95% interval and McNemar's exact test, both over the
+positions where exactly one of the two agents found the best move.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 from videoworld.evaluate.players import to_vertex
 from videoworld.go.board import Board, Move
@@ -60,12 +68,28 @@ class MoveScores:
     passes: int = 0
     played_n: int = 0
     played: int = 0
+    stone_n: int = 0
+    stone_best: int = 0
+    hits: dict[str, bool] = field(default_factory=dict)  # position key -> best move found
 
-    def add(self, board: Board, move: Move, oracle: dict, played: Move | str = "unknown") -> None:
-        """``played``: the game's move at this position (``"unknown"`` when it cannot be read)."""
+    def add(
+        self,
+        board: Board,
+        move: Move,
+        oracle: dict,
+        played: Move | str = "unknown",
+        key: str | None = None,
+    ) -> None:
+        """``played``: the game's move at this position (``"unknown"`` when it cannot be read);
+        ``key``: the position's name for :func:`paired_difference` (default: its index)."""
+        hit = to_vertex(move).upper() == oracle["best"].upper()
+        self.hits[str(self.n) if key is None else key] = hit
         self.n += 1
         self.legal += move is None or board.is_legal(move)
-        self.best += to_vertex(move).upper() == oracle["best"].upper()
+        self.best += hit
+        if oracle["best"].upper() != "PASS":
+            self.stone_n += 1
+            self.stone_best += hit
         self.value += action_value(move, oracle)
         self.passes += move is None
         if played != "unknown":
@@ -78,8 +102,44 @@ class MoveScores:
             "positions": self.n,
             "legal_pct": 100 * self.legal / n,
             "best_action_acc_pct": 100 * self.best / n,
+            "stone_positions": self.stone_n,
+            "best_action_stone_pct": 100 * self.stone_best / max(self.stone_n, 1),
             "action_value_pct": 100 * self.value / n,
             "pass_pct": 100 * self.passes / n,
             "game_move_positions": self.played_n,
             "game_move_acc_pct": 100 * self.played / max(self.played_n, 1),
         }
+
+
+def paired_difference(a: dict[str, bool], b: dict[str, bool], z: float = 1.96) -> dict[str, float]:
+    """Best-Action Acc of agent ``a`` minus agent ``b`` over the positions both were scored on.
+
+    ``a`` and ``b`` map a position's key to whether the agent found the best move there
+    (:attr:`MoveScores.hits`). With ``a_only`` / ``b_only`` the positions where only that agent
+    did, the difference is ``(a_only - b_only) / n``. Its interval is the normal approximation
+    for paired proportions, ``d +- z * sqrt(((a_only + b_only) / n - d^2) / n)``, and ``p_value``
+    is McNemar's exact test: two-sided, ``a_only`` against Binomial(a_only + b_only, 1/2). Both
+    cover the test positions only, not the spread of retraining the models.
+    """
+    keys = a.keys() & b.keys()
+    if not keys:
+        raise ValueError(
+            f"no position was scored for both agents ({len(a)} and {len(b)} positions, no key in "
+            "common): compare two MoveScores of the same eval run"
+        )
+    n = len(keys)
+    a_only = sum(a[k] and not b[k] for k in keys)
+    b_only = sum(b[k] and not a[k] for k in keys)
+    d = (a_only - b_only) / n
+    half = z * math.sqrt(max((a_only + b_only) / n - d * d, 0.0) / n)
+    m = a_only + b_only
+    tail = sum(math.comb(m, i) for i in range(min(a_only, b_only) + 1))
+    return {
+        "positions": n,
+        "diff_pct": 100 * d,
+        "lo_pct": 100 * (d - half),
+        "hi_pct": 100 * (d + half),
+        "a_only": a_only,
+        "b_only": b_only,
+        "p_value": min(1.0, 2 * tail / 2**m) if m else 1.0,
+    }

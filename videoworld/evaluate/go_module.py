@@ -10,9 +10,11 @@ arena's seeds from :class:`~videoworld.evaluate.go_data.GoEvalData`:
   opponent, plus a ladder among the reference players so that Elo is anchored), colours
   alternating, played in parallel worker processes and saved as SGF.
 
-At the end it fits Elo (GNU Go level 10 anchored, :mod:`videoworld.evaluate.elo`), writes
-``eval.json`` in the run folder, logs scalars to TensorBoard and writes the report
-(:mod:`videoworld.evaluate.report`).
+At the end it fits Elo (GNU Go level 10 anchored, :mod:`videoworld.evaluate.elo`), compares
+VideoWorld's Best-Action Acc with the video-only baseline's on the same positions (the paper's
+central claim, :func:`~videoworld.evaluate.go_metrics.paired_difference`), writes ``eval.json``
+(and each agent's hit per position, ``positions.json``) in the run folder, logs scalars to
+TensorBoard and writes the report (:mod:`videoworld.evaluate.report`).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from videoworld.evaluate.agent import (
 )
 from videoworld.evaluate.arena import GameResult, run_arena, save_results, summarise
 from videoworld.evaluate.elo import DEFAULT_ANCHOR, fit_elo
-from videoworld.evaluate.go_metrics import MoveScores, board_of
+from videoworld.evaluate.go_metrics import MoveScores, board_of, paired_difference
 from videoworld.evaluate.players import RandomPlayer
 from videoworld.idm.reader import UNREADABLE, reader_moves
 
@@ -195,14 +197,17 @@ class GoEvalModule(L.LightningModule):
             moves = [
                 class_to_move(i, b.size) for b, i in zip(boards, out["logits"].argmax(-1).tolist())
             ]
-            for board, meta, move, real in zip(boards, batch["meta"], moves, played):
-                self.scores[name].add(board, move, meta["oracle"], real)
+            for board, meta, move, real, key in zip(
+                boards, batch["meta"], moves, played, batch["__key__"]
+            ):
+                self.scores[name].add(board, move, meta["oracle"], real, key)
             if name == "videoworld" and batch_idx == 0:
                 n = self.hparams.strip_size
                 gen = (out["next_frame"][:n].clamp(0, 1) * 255).round().byte()
                 self.strip = [frames[:n, 0], frames[:n, 1], gen]
-        for board, meta, real in zip(boards, batch["meta"], played):
-            self.scores["random"].add(board, self._random.genmove(board), meta["oracle"], real)
+        for board, meta, real, key in zip(boards, batch["meta"], played, batch["__key__"]):
+            move = self._random.genmove(board)
+            self.scores["random"].add(board, move, meta["oracle"], real, key)
 
     def pairings(self) -> list[tuple[dict, dict]]:
         pairs = [
@@ -244,6 +249,13 @@ class GoEvalModule(L.LightningModule):
         for name, vals in results["offline"].items():
             for key, value in vals.items():
                 self.log(f"test/{name}/{key}", float(value), add_dataloader_idx=False)
+        if {"videoworld", "video-only"} <= self.scores.keys():  # the paper's claim, small
+            claim = paired_difference(
+                self.scores["videoworld"].hits, self.scores["video-only"].hits
+            )
+            results["claim"] = {"metric": "best_action_acc_pct", **claim}
+            for key in ("diff_pct", "lo_pct", "hi_pct", "p_value"):
+                self.log(f"test/claim/{key}", float(claim[key]), add_dataloader_idx=False)
         if self.games:
             played = [g for g in self.games if not g.void]
             results["arena"] = summarise(self.games)
@@ -256,6 +268,9 @@ class GoEvalModule(L.LightningModule):
         log_dir = Path(self.trainer.log_dir or ".")
         log_dir.mkdir(parents=True, exist_ok=True)
         (log_dir / "eval.json").write_text(json.dumps(results, indent=1))
+        # each agent's Best-Action hit per test position, to pair this run with another
+        hits = {name: scores.hits for name, scores in self.scores.items()}
+        (log_dir / "positions.json").write_text(json.dumps(hits))
         from videoworld.evaluate.report import write_go_report
 
         write_go_report(results, self.strip, Path(self.hparams.report))

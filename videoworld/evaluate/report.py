@@ -2,8 +2,9 @@
 
 Go: the Table 1 analogue (legal %, Action-Value %, Best-Action Acc %, Elo with its 95% interval,
 win rate per opponent) for VideoWorld, the video-only baseline, the random player and the GNU Go
-references; a strip of generated next frames beside the real ones; and the paper's numbers with
-the differences of setting stated.
+references; the paper's central claim reproduced small (VideoWorld minus video-only in Best-Action
+Acc, with its interval) and the CPU default's floors, each said met or not; a strip of generated
+next frames beside the real ones; and the paper's numbers with the differences of setting stated.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ def go_table(results: dict) -> list[str]:
         "Legal % (games)",
         "Action-Value %",
         "Best-Action Acc %",
+        "Best-Action Acc, stones %",
         "Game move %",
         "Pass %",
         "Elo (95% CI)",
@@ -71,6 +73,7 @@ def go_table(results: dict) -> list[str]:
             _fmt(legal_play.get(name)),
             _fmt(off.get("action_value_pct")),
             _fmt(off.get("best_action_acc_pct")),
+            _fmt(off.get("best_action_stone_pct")),
             _fmt(off.get("game_move_acc_pct")),
             _fmt(off.get("pass_pct")),
             elo_s,
@@ -78,6 +81,70 @@ def go_table(results: dict) -> list[str]:
         ]
         lines.append("| " + " | ".join(row) + " |")
     return lines
+
+
+# the CPU default's floors for the main job: its legal rate, its wins against random-legal, and
+# Best-Action Acc above the video-only baseline's (the third needs no number)
+LEGAL_FLOOR, WIN_FLOOR = 99.0, 95.0
+
+
+def _yes(ok: bool) -> str:
+    return "met" if ok else "**not met**"
+
+
+def claim_lines(results: dict) -> list[str]:
+    """The paper's central claim, small, and the floors, from ``results`` (``eval.json``)."""
+    claim = results.get("claim")
+    offline = results.get("offline", {}).get("videoworld", {})
+    pairs = results.get("arena", {}).get("pairs", {})
+    lines = ["## The central claim and the floors", ""]
+    if claim:
+        sign = "excludes" if claim["lo_pct"] > 0 or claim["hi_pct"] < 0 else "includes"
+        lines += [
+            f"VideoWorld minus video-only in Best-Action Acc: **{claim['diff_pct']:+.1f} points** "
+            f"(95% interval [{claim['lo_pct']:+.1f}, {claim['hi_pct']:+.1f}] over the "
+            f"{claim['positions']} test positions both agents saw; only VideoWorld found the best "
+            f"move on {claim['a_only']} of them, only video-only on {claim['b_only']}; McNemar's "
+            f"exact p = {claim['p_value']:.3f}). The interval {sign} 0. It covers the test "
+            "positions for these checkpoints only: retraining a stage with another seed moves "
+            "the figures as well.",
+            "",
+        ]
+    rows = []
+    if offline:
+        legal = offline["legal_pct"]
+        rows.append(
+            (
+                f"VideoWorld legal first try >= {LEGAL_FLOOR:.0f}% (offline)",
+                f"{legal:.1f}%",
+                _yes(legal >= LEGAL_FLOOR),
+            )
+        )
+    rec = pairs.get("videoworld vs random")
+    if rec:
+        rate = 100 * rec["win_rate"]
+        rows.append(
+            (
+                f"VideoWorld wins >= {WIN_FLOOR:.0f}% against random-legal",
+                f"{rec['wins']:g} of {rec['games']} ({rate:.0f}%)",
+                _yes(rate >= WIN_FLOOR),
+            )
+        )
+    if claim:
+        ok = claim["diff_pct"] > 0
+        note = "" if not ok or claim["lo_pct"] > 0 else " (the interval includes 0)"
+        rows.append(
+            (
+                "VideoWorld's Best-Action Acc above video-only's",
+                f"{claim['diff_pct']:+.1f} points",
+                _yes(ok) + note,
+            )
+        )
+    if rows:
+        lines += ["| floor (CPU default) | measured | |", "|---|---|---|"]
+        lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+        lines.append("")
+    return lines if len(lines) > 2 else []
 
 
 def _bar_chart(results: dict, path: Path) -> None:
@@ -143,6 +210,8 @@ def write_go_report(results: dict, strip: list[torch.Tensor], path: Path) -> Pat
         "level 10 anchored at 1800 (a documented, reproducible anchor; the paper anchors "
         "KataGo-human-9d at 2700, so absolute values are not comparable).",
         "",
+        "Best-Action Acc, stones %: over the test positions whose best move is a stone (the "
+        "others end a game, where a pass is best, and an agent that always passes finds it). "
         "Game move %: the share of test positions where the agent's move is the one played in the "
         "game (read off the true next frame), i.e. the IDM's accuracy given the AR's generated "
         "frame and codes. Pass %: the share of its offline first proposals that are a pass "
@@ -153,6 +222,7 @@ def write_go_report(results: dict, strip: list[torch.Tensor], path: Path) -> Pat
         "",
         "![metrics](report_metrics.png)",
         "",
+        *claim_lines(results),
     ]
     if has_strip:
         lines += [

@@ -16,7 +16,11 @@ With ``ar_ckpt`` the frozen AR model's generated next frame and codes replace th
 ``generated_fraction`` of every training batch, so that closed-loop inputs are in distribution
 (issue 7's fine-tuning option; for the robot, issue 10), and validation also scores the IDM on
 them: Go ``move_accuracy_generated``, robot ``mse_generated_continuous_mean``
-(:mod:`videoworld.idm.generated`).
+(:mod:`videoworld.idm.generated`). The target of a generated row is the clip's true move, though
+the AR may have drawn another: from such rows the IDM learns to guess the move from x_t, a
+policy of its own from the labels. Go's ``generated_target: consistent`` keeps a generated row in
+the loss only where the AR's move code z^1 is the true clip's (the LDM's z^1 names the move), so
+its frame shows the move it is labelled with; ``label`` (the default) keeps every row.
 
 With ``proprio`` (robot) the IDM also reads the robot's own state at x_t (CALVIN's ``robot_obs``
 through :func:`videoworld.envs.proprio.proprio_features`, one more row beside the frame and code
@@ -87,10 +91,20 @@ class IDMModule(L.LightningModule):
         proprio: bool = False,
         tokenizer_ckpt: Path | None = None,
         init_ckpt: Path | None = None,
+        generated_target: Literal["label", "consistent"] = "label",
     ) -> None:
         super().__init__()
         if proprio and domain != "robot":
             raise ValueError("proprio (the robot state as an input) is for the robot IDM")
+        if generated_target not in ("label", "consistent"):
+            raise ValueError(
+                f"generated_target must be 'label' or 'consistent', got {generated_target!r}"
+            )
+        if generated_target == "consistent" and domain != "go":
+            raise ValueError(
+                "generated_target 'consistent' compares the AR's move code with the clip's: it is "
+                "for the Go IDM; use 'label' for the robot"
+            )
         if not 0.0 <= generated_fraction <= 1.0:
             raise ValueError(f"generated_fraction={generated_fraction} must be in [0, 1]")
         self.save_hyperparameters()
@@ -296,11 +310,24 @@ class IDMModule(L.LightningModule):
 
     def training_step(self, batch: dict[str, Any], batch_idx: int) -> torch.Tensor:
         k = round(self.hparams.generated_fraction * batch["frames"].shape[0])  # shuffled rows
-        loss = self._loss(self._outputs(batch, k if self._generated is not None else 0), batch)
+        k = k if self._generated is not None else 0
+        out, target = self._outputs(batch, k), batch
+        if k and self.hparams.generated_target == "consistent":
+            keep = self._consistent(batch, k)
+            out, target = out[keep], {"move": batch["move"][keep]}
+        # a batch of generated rows only, none consistent: nothing to learn from (no NaN)
+        loss = self._loss(out, target) if out.shape[0] else out.sum()
         self.log("train/loss", loss, prog_bar=True, batch_size=batch["frames"].shape[0])
         value = loss.item()
         self._train_loss = [self._train_loss[0] if self._train_loss else value, value]
         return loss
+
+    def _consistent(self, batch: dict[str, Any], generated: int) -> torch.Tensor:
+        """Rows to keep [B]: true rows, and generated rows whose z^1 is the true clip's."""
+        _, g_codes = self._generated(batch["__key__"][:generated], batch["frames"][:generated, 0])
+        keep = torch.ones(batch["codes"].shape[0], dtype=torch.bool, device=batch["codes"].device)
+        keep[:generated] = g_codes[:, 0].to(keep.device) == batch["codes"][:generated, 0]
+        return keep
 
     def validation_step(self, batch: dict[str, Any], batch_idx: int) -> None:
         out = self._outputs(batch)
