@@ -153,7 +153,7 @@ def test_report_states_the_claim_and_each_floor():
     }
     text = "\n".join(claim_lines(results))
     assert "**+6.0 points**" in text and "only VideoWorld found the best move on 10" in text
-    assert "The interval includes 0" in text  # [-1.2, +13.2]
+    assert "McNemar's exact p = 0.180" in text and "The interval includes 0" in text
     assert "| VideoWorld legal first try >= 99% (offline) | 90.2% | **not met** |" in text
     assert "| 0 of 10 (0%) | **not met** |" in text
     assert "| +6.0 points | met (the interval includes 0) |" in text
@@ -162,4 +162,5 @@ def test_report_states_the_claim_and_each_floor():
     results["claim"] = paired_difference(*_hits([(True, False, 30), (False, False, 70)]))
     text = "\n".join(claim_lines(results))
     assert "**not met**" not in text and "The interval excludes 0" in text
+    assert "McNemar's exact p < 0.001" in text
     assert claim_lines({}) == []

@@ -229,6 +229,7 @@ def test_consistent_generated_target_drops_rows_whose_move_code_differs(smoke_pi
         idm = IDMModule(hidden=32, generated_fraction=0.5, generated_target=target, **ckpts)
         idm.setup("fit")  # the frozen AR as the source of generated inputs, the LDM's table
         idm.log = lambda *a, **k: None  # no Trainer here
+        idm.eval()  # BatchNorm's running statistics: a row's output does not depend on the others
         if target == "consistent":  # one generated row made consistent, one not, by hand
             _, g_codes = idm._generated(batch["__key__"][:4], batch["frames"][:4, 0])
             vocab = idm.code_table.shape[0]
@@ -244,9 +245,9 @@ def test_consistent_generated_target_drops_rows_whose_move_code_differs(smoke_pi
             out, losses[target] = idm._outputs(batch, 4), idm.training_step(batch, 0)
         assert torch.allclose(losses[target], F.cross_entropy(out[keep], batch["move"][keep]))
     assert not torch.allclose(losses["consistent"], losses["label"])
-    # every row generated and none consistent: a zero loss, not NaN
+    # every row generated and none consistent: the step is skipped, not a NaN loss
     idm.hparams.generated_fraction, idm.hparams.generated_target = 1.0, "consistent"
     _, g_codes = idm._generated(batch["__key__"], batch["frames"][:, 0])
     batch["codes"][:, 0] = (g_codes[:, 0] + 1) % idm.code_table.shape[0]
     with torch.no_grad():
-        assert idm.training_step(batch, 0).item() == 0.0
+        assert idm.training_step(batch, 0) is None

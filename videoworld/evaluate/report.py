@@ -92,6 +92,10 @@ def _yes(ok: bool) -> str:
     return "met" if ok else "**not met**"
 
 
+def _p(value: float) -> str:
+    return "p < 0.001" if value < 0.001 else f"p = {value:.3f}"
+
+
 def claim_lines(results: dict) -> list[str]:
     """The paper's central claim, small, and the floors, from ``results`` (``eval.json``)."""
     claim = results.get("claim")
@@ -105,7 +109,7 @@ def claim_lines(results: dict) -> list[str]:
             f"(95% interval [{claim['lo_pct']:+.1f}, {claim['hi_pct']:+.1f}] over the "
             f"{claim['positions']} test positions both agents saw; only VideoWorld found the best "
             f"move on {claim['a_only']} of them, only video-only on {claim['b_only']}; McNemar's "
-            f"exact p = {claim['p_value']:.3f}). The interval {sign} 0. It covers the test "
+            f"exact {_p(claim['p_value'])}). The interval {sign} 0. It covers the test "
             "positions for these checkpoints only: retraining a stage with another seed moves "
             "the figures as well.",
             "",

@@ -16,11 +16,7 @@ With ``ar_ckpt`` the frozen AR model's generated next frame and codes replace th
 ``generated_fraction`` of every training batch, so that closed-loop inputs are in distribution
 (issue 7's fine-tuning option; for the robot, issue 10), and validation also scores the IDM on
 them: Go ``move_accuracy_generated``, robot ``mse_generated_continuous_mean``
-(:mod:`videoworld.idm.generated`). The target of a generated row is the clip's true move, though
-the AR may have drawn another: from such rows the IDM learns to guess the move from x_t, a
-policy of its own from the labels. Go's ``generated_target: consistent`` keeps a generated row in
-the loss only where the AR's move code z^1 is the true clip's (the LDM's z^1 names the move), so
-its frame shows the move it is labelled with; ``label`` (the default) keeps every row.
+(:mod:`videoworld.idm.generated`); Go's ``generated_target`` says which generated rows count.
 
 With ``proprio`` (robot) the IDM also reads the robot's own state at x_t (CALVIN's ``robot_obs``
 through :func:`videoworld.envs.proprio.proprio_features`, one more row beside the frame and code
@@ -56,6 +52,15 @@ def _ldm_code_table(path: Path) -> tuple[torch.Tensor, list[int]]:
     with torch.no_grad():
         table = torch.cat([ldm.ids_to_codes(chunk)[:, 0].float() for chunk in ids.split(8192)])
     return table, [int(v) for v in ldm.hparams.levels]
+
+
+def _rows(batch: dict[str, Any], keep: torch.Tensor) -> dict[str, Any]:
+    """The rows of ``batch`` where ``keep`` [B] is true (tensors and per-sample lists alike)."""
+    mask = keep.tolist()
+    return {
+        name: value[keep] if torch.is_tensor(value) else [v for v, m in zip(value, mask) if m]
+        for name, value in batch.items()
+    }
 
 
 class IDMModule(L.LightningModule):
@@ -308,22 +313,27 @@ class IDMModule(L.LightningModule):
             codes = torch.cat([g_codes.to(codes.dtype), codes[generated:]])
         return self(nxt, codes, frames[:, 0], batch.get("robot_obs"))
 
-    def training_step(self, batch: dict[str, Any], batch_idx: int) -> torch.Tensor:
+    def training_step(self, batch: dict[str, Any], batch_idx: int) -> torch.Tensor | None:
         k = round(self.hparams.generated_fraction * batch["frames"].shape[0])  # shuffled rows
         k = k if self._generated is not None else 0
-        out, target = self._outputs(batch, k), batch
-        if k and self.hparams.generated_target == "consistent":
+        if k and self.hparams.generated_target == "consistent":  # only the kept rows go forward
             keep = self._consistent(batch, k)
-            out, target = out[keep], {"move": batch["move"][keep]}
-        # a batch of generated rows only, none consistent: nothing to learn from (no NaN)
-        loss = self._loss(out, target) if out.shape[0] else out.sum()
+            if not keep.any():  # generated rows only, none consistent: nothing to learn from
+                return None  # Lightning skips the step
+            batch, k = _rows(batch, keep), int(keep[:k].sum())
+        loss = self._loss(self._outputs(batch, k), batch)
         self.log("train/loss", loss, prog_bar=True, batch_size=batch["frames"].shape[0])
         value = loss.item()
         self._train_loss = [self._train_loss[0] if self._train_loss else value, value]
         return loss
 
     def _consistent(self, batch: dict[str, Any], generated: int) -> torch.Tensor:
-        """Rows to keep [B]: true rows, and generated rows whose z^1 is the true clip's."""
+        """Rows to keep [B] with ``generated_target: consistent``: the true rows, and the first
+        ``generated`` rows where the AR's move code z^1 is the true clip's (the LDM's z^1 names
+        the move), so that their frame shows the move they are labelled with. A generated row's
+        target is the clip's true move though the AR may have drawn another; with ``label``
+        every row counts, and from those the IDM learns to guess the move from x_t: a policy of
+        its own, from the labels, where it should read the AR's."""
         _, g_codes = self._generated(batch["__key__"][:generated], batch["frames"][:generated, 0])
         keep = torch.ones(batch["codes"].shape[0], dtype=torch.bool, device=batch["codes"].device)
         keep[:generated] = g_codes[:, 0].to(keep.device) == batch["codes"][:generated, 0]
