@@ -33,25 +33,14 @@ from typing import Any, Literal
 import lightning as L
 import torch
 import torch.nn.functional as F
-from einops import rearrange
 
 from videoworld.envs.proprio import PROPRIO_DIM, proprio_features
+from videoworld.idm.checkpoints import init_state, ldm_code_table
 from videoworld.idm.generated import GeneratedInputs, RobotGeneratedInputs
 from videoworld.idm.metrics import CONTINUOUS_NAMES, GRIPPER, Sums, go_summary, robot_summary
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
 
 METRICS_FILE = "idm_metrics.json"
-
-
-def _ldm_code_table(path: Path) -> tuple[torch.Tensor, list[int]]:
-    """The LDM's own id -> code-vector map over its whole codebook, and its FSQ levels."""
-    from videoworld.ldm.module import LDMModule
-
-    ldm = LDMModule.load_from_checkpoint(path, map_location="cpu").eval()
-    ids = rearrange(torch.arange(ldm.num_codes), "k -> k 1")
-    with torch.no_grad():
-        table = torch.cat([ldm.ids_to_codes(chunk)[:, 0].float() for chunk in ids.split(8192)])
-    return table, [int(v) for v in ldm.hparams.levels]
 
 
 def _rows(batch: dict[str, Any], keep: torch.Tensor) -> dict[str, Any]:
@@ -72,6 +61,8 @@ class IDMModule(L.LightningModule):
     ``ar_ckpt`` / ``generated_fraction``: the share of each training batch whose next frame and
     codes come from that frozen AR model (see the module docstring; 0 = scored only);
     ``tokenizer_ckpt`` draws the robot AR's next frames (the robot AR keeps no tokenizer).
+    ``generated_target`` (Go): ``label`` trains every generated row towards the clip's move,
+    ``consistent`` only those whose frame shows it (:meth:`_consistent`).
     ``init_ckpt``: an IDM checkpoint whose weights this fit starts from (e.g. a pre-training on
     true next frames, fine-tuned here with the AR's generated inputs); the optimiser starts afresh.
     """
@@ -160,37 +151,18 @@ class IDMModule(L.LightningModule):
         if path is not None:
             self._take_ldm_table(Path(path))
         if self.hparams.init_ckpt is not None:
-            self._init_from(Path(self.hparams.init_ckpt))
+            # start from the weights of an IDM fit before
+            init = init_state(Path(self.hparams.init_ckpt), self.code_table, self.hparams.ldm_ckpt)
+            self.load_state_dict(init)
 
     def _take_ldm_table(self, path: Path) -> None:
         """The LDM checkpoint's code table (and FSQ levels) in place of ``fsq_levels``'s."""
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"LDM checkpoint {path} not found: run 'make ldm' first "
-                f"(or set model.init_args.ldm_ckpt null to use fsq_levels)"
-            )
-        table, levels = _ldm_code_table(path)
+        table, levels = ldm_code_table(path)
         if table.shape[1] != self.code_table.shape[1]:  # other number of levels: new code MLP
             first = self.model.code_mlp[0]
             self.model.code_mlp[0] = torch.nn.Linear(table.shape[1], first.out_features)
         self.code_table = table.to(self.code_table.device)
         self.hparams["fsq_levels"] = levels  # the LDM's levels win (saved for load_idm)
-
-    def _init_from(self, path: Path) -> None:
-        """Start from the weights of an IDM fit before (``init_ckpt``)."""
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"IDM init_ckpt {path} not found: fit that IDM first (videoworld fit --config "
-                "<its config>), or set model.init_args.init_ckpt null to train from scratch"
-            )
-        state = torch.load(path, map_location=self.code_table.device, weights_only=True)
-        theirs = state["state_dict"]
-        if not torch.equal(theirs["code_table"].to(self.code_table), self.code_table):
-            raise ValueError(
-                f"IDM init_ckpt {path} was fit on another LDM's codes (its code table differs "
-                f"from {self.hparams.ldm_ckpt}'s): refit it on this LDM's codes"
-            )
-        self.load_state_dict(theirs)
 
     # -- inputs --------------------------------------------------------------------------------
     def _pixels(self, frames: torch.Tensor) -> torch.Tensor:
