@@ -56,7 +56,12 @@ def test_smoke_chain_writes_every_artifact(smoke_pipeline):
     assert results["arena"]["games"] > 0
     claim = results["claim"]  # VideoWorld minus video-only, over the same positions
     assert claim["positions"] == results["offline"]["video-only"]["positions"] > 0
-    assert claim["lo_pct"] <= claim["diff_pct"] <= claim["hi_pct"]
+    # paired over the same positions, the difference is that of the two agents' accuracies
+    offline = results["offline"]
+    gap = (
+        offline["videoworld"]["best_action_acc_pct"] - offline["video-only"]["best_action_acc_pct"]
+    )
+    assert claim["diff_pct"] == pytest.approx(gap)
     assert "## The central claim and the floors" in report
     idm = json.loads((runs / "idm" / "idm_metrics.json").read_text())["val"]
     assert 0.0 <= idm["move_accuracy_generated"] <= 1.0  # the IDM scored on the AR's own outputs
