@@ -25,15 +25,20 @@ model:
   init_args:
     domain: go
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
-    ar_ckpt: "${oc.env:VW_RUNS,runs}/go/ar/checkpoints/best.ckpt"  # its generated inputs (issue 7)
-    generated_fraction: 0.5  # share of each training batch with the AR's next frame and codes
-    # consistent (session 23): a generated row counts only where the AR's move code z^1 is the
-    # true clip's, so its frame shows the move it is labelled with. With `label` (every row, the
-    # true move) the IDM learned to guess moves from x_t where the AR drew another: a policy of
-    # its own, from labels. On session 22's checkpoints, IDM seeds 0 / 1, offline eval:
-    #   label:      VideoWorld Best-Action 9.4 / 11.8%, video-only 8.0 / 13.3%, legal 90.2 / 97.5%
-    #   consistent: VideoWorld Best-Action 11.8 / 11.5%, video-only 6.7 / 6.7%, legal 99.9 / 98.9%
-    # (docs/BENCHMARKS.md, "Go main job", session 23)
+    # True next frames only, as the paper's IDM (session 24). The option, issue 7's fine-tuning:
+    # ar_ckpt: "${oc.env:VW_RUNS,runs}/go/ar/checkpoints/best.ckpt" with tokenizer_ckpt:
+    # "${oc.env:VW_RUNS,runs}/go/tokenizer/checkpoints/best.ckpt" (name it: an AR fitted before
+    # session 24 keeps a relative path) puts the AR's generated frame and codes in
+    # generated_fraction of each batch; generated_target `consistent` (session 23) keeps such a
+    # row only where the AR's z^1 is the true clip's, `label` keeps every row (the IDM then
+    # learns to guess moves from x_t: a policy from labels). On session 24's main-job chain,
+    # offline eval, IDM seeds 0 / 1 (docs/BENCHMARKS.md, "Go main job", session 24):
+    #   consistent:  VideoWorld legal 97.1 / 96.9%, Best-Action 11.1 / 11.4%
+    #   true frames: VideoWorld legal 98.5 / 99.2%, Best-Action 11.4 / 11.2%
+    # (video-only 6.7% with each: it passes on every position)
+    ar_ckpt: null
+    tokenizer_ckpt: null
+    generated_fraction: 0.5
     generated_target: consistent
     fsq_levels: [4, 4, 4, 4, 4, 4]  # fallback only: the LDM checkpoint's levels win
     board_size: 9

@@ -1,8 +1,11 @@
 # idm: the inverse dynamics model (supplement A): predicted next frame + LDM codes -> action,
 # trained on a small labelled subset of the train split (the only stage that reads labels).
 # Needs the frames and the LDM export (codes/<split>, mirrored); the LDM checkpoint gives the
-# FSQ code table; for Go the AR checkpoint gives the generated next frames and codes that the IDM
-# is fine-tuned and scored on (for the robot only where the config sets ar_ckpt: the smoke tier).
+# FSQ code table. Where the config sets ar_ckpt (the smoke tiers; Go's CPU default until session
+# 24), the AR checkpoint gives the generated next frames and codes that the IDM is fine-tuned and
+# scored on. Go's IDM waits for the AR also without them: beside it in `make all`'s lanes, both
+# with every thread, they would oversubscribe the cores, and the main job's budget was measured
+# with the two in sequence.
 # Writes $(RUNS)/idm/checkpoints/best.ckpt and $(RUNS)/idm/idm_metrics.json.
 IDM_CKPT := $(RUNS)/idm/checkpoints/best.ckpt
 IDM_LDM_CKPT := $(RUNS)/ldm/checkpoints/best.ckpt

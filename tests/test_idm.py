@@ -84,6 +84,33 @@ def test_robot_proprio_reads_the_state():
         IDMModule(domain="go", proprio=True)
 
 
+def test_score_gives_the_metrics_of_any_inputs():
+    """``score`` against targets built from the IDM's own predictions, so the answers are known:
+    two of four Go moves changed -> accuracy 0.5; robot offsets of 0.1 / 0.3 on x -> its MSE
+    (0.01 + 0.09) / 2, other dims 0, one of two grippers flipped -> accuracy 0.5."""
+    go = IDMModule(domain="go", input_size=32, hidden=32).eval()
+    nxt, cur = torch.rand(4, 3, 32, 32), torch.rand(4, 3, 32, 32)
+    ids = torch.randint(0, 64000, (4, 5))
+    move = go.predict_move(nxt, ids, cur).argmax(-1)
+    target = move.clone()
+    target[2:] = (target[2:] + 1) % 82
+    assert go.score(nxt, ids, target, cur) == {"move_accuracy": 0.5}
+
+    robot = IDMModule(domain="robot", stack_current=False, hidden=32).eval()
+    frames, codes = torch.rand(2, 3, 32, 32), torch.randint(0, 64000, (2, 9))
+    act = robot.predict_action(frames, codes)
+    target = act.clone()
+    target[:, 0] += torch.tensor([0.1, 0.3])
+    target[1, 6] = -target[1, 6]
+    scores = robot.score(frames, codes, target)
+    assert set(scores) == {f"mse_{n}" for n in ("x", "y", "z", "roll", "pitch", "yaw")} | {
+        "gripper_accuracy"
+    }
+    assert scores["mse_x"] == pytest.approx(0.05, abs=1e-6)
+    assert scores["mse_y"] == scores["mse_yaw"] == 0.0
+    assert scores["gripper_accuracy"] == 0.5
+
+
 def test_code_table_matches_vector_quantize_pytorch_fsq():
     from vector_quantize_pytorch import FSQ
 

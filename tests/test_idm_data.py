@@ -250,12 +250,15 @@ def test_label_curve_keeps_the_callers_upstream_checkpoints(tmp_path, monkeypatc
     from videoworld.idm.label_curve import _upstream_ckpts
 
     monkeypatch.setenv("VW_RUNS", str(tmp_path))
-    got = _upstream_ckpts("configs/idm.yaml", [])
+    got = _upstream_ckpts("configs/smoke/idm.yaml", [])  # it names the AR and its tokenizer
     assert got == [
         "--model.init_args.ldm_ckpt",
         str(tmp_path / "go/ldm/checkpoints/best.ckpt"),
         "--model.init_args.ar_ckpt",
         str(tmp_path / "go/ar/checkpoints/best.ckpt"),
+        "--model.init_args.tokenizer_ckpt",
+        str(tmp_path / "go/tokenizer/checkpoints/best.ckpt"),
     ]
-    kept = _upstream_ckpts("configs/idm.yaml", ["--model.init_args.ar_ckpt", "null"])
-    assert kept == got[:2]
+    kept = _upstream_ckpts("configs/smoke/idm.yaml", ["--model.init_args.ar_ckpt", "null"])
+    assert kept == got[:2] + got[4:]
+    assert _upstream_ckpts("configs/idm.yaml", []) == got[:2]  # true next frames only

@@ -192,6 +192,38 @@ def test_eval_names_the_tokenizer_instead_of_the_ars_fit_time_path(smoke_pipelin
 
 @pytest.mark.slow
 @pytest.mark.gnugo
+def test_idm_generated_inputs_use_the_named_tokenizer(smoke_pipeline, tmp_path, monkeypatch):
+    """The IDM's generated inputs read the boards with the tokenizer it names (session 24: fits
+    run from another directory had loaded another run's tokenizer through the AR's relative
+    path); an AR fitted now keeps its tokenizer's path absolute."""
+    import torch
+
+    from videoworld.ar.module import ARModule
+    from videoworld.idm.data import IDMData
+    from videoworld.idm.generated import GeneratedInputs
+
+    runs, data = smoke_pipeline["runs"], smoke_pipeline["data"]
+    tok = runs / "tokenizer/checkpoints/best.ckpt"
+    ckpt = torch.load(runs / "ar/checkpoints/best.ckpt", map_location="cpu", weights_only=False)
+    ckpt["hyper_parameters"]["tokenizer_ckpt"] = "runs/moved/tokenizer/best.ckpt"  # not here
+    moved = tmp_path / "ar_moved.ckpt"
+    torch.save(ckpt, moved)
+    samples = list(IDMData(data_dir=data, domain="go", batch_size=4).dataset("val", False))[:4]
+    keys, current = [s["__key__"] for s in samples], torch.stack([s["frames"][0] for s in samples])
+    with pytest.raises(FileNotFoundError, match="make tokenizer"):
+        GeneratedInputs(moved, tokenizer_ckpt=tmp_path / "none.ckpt")
+    with pytest.raises(FileNotFoundError):
+        GeneratedInputs(moved)(keys, current)  # its own relative path: gone
+    named = GeneratedInputs(moved, tokenizer_ckpt=tok)(keys, current)
+    own = GeneratedInputs(runs / "ar/checkpoints/best.ckpt")(keys, current)
+    assert all(torch.equal(a, b) for a, b in zip(named, own))
+    monkeypatch.chdir(tmp_path)
+    ar = ARModule(tokenizer_ckpt="runs/go/tokenizer/best.ckpt")
+    assert ar.hparams.tokenizer_ckpt == str(tmp_path / "runs/go/tokenizer/best.ckpt")
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
 def test_idm_prefetch_equals_generating_in_the_steps(smoke_pipeline):
     """The IDM's fit generates the AR's inputs up front in large batches (``prefetch``); they
     equal what the steps would generate a few rows at a time, and are made once per sample."""

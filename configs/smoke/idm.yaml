@@ -28,6 +28,8 @@ model:
     domain: go
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
     ar_ckpt: "${oc.env:VW_RUNS,runs}/go/ar/checkpoints/best.ckpt"  # its generated inputs (issue 7)
+    # the AR's tokenizer, named here: an AR fitted before session 24 keeps a relative path
+    tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/go/tokenizer/checkpoints/best.ckpt"
     generated_fraction: 0.5  # share of each training batch with the AR's next frame and codes
     generated_target: consistent  # generated rows whose z^1 is the true clip's (as default)
     fsq_levels: [8, 5, 5, 5]  # fallback only: the LDM checkpoint's levels win

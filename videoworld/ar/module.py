@@ -121,7 +121,11 @@ class ARModule(L.LightningModule):
         scored = (FRAME, CODE) if constrained_loss else (SPECIAL, FRAME, CODE)
         self.target_pos = {k: torch.nonzero(keep & (kinds == k)).flatten() for k in scored}
         self.target_pos = {k: v for k, v in self.target_pos.items() if len(v)}
-        self.hparams["tokenizer_ckpt"] = None if tokenizer_ckpt is None else str(tokenizer_ckpt)
+        # kept absolute: a relative path (the configs' default, runs/go/...) would resolve against
+        # whatever directory the checkpoint is loaded from, and could load another run's tokenizer
+        self.hparams["tokenizer_ckpt"] = (
+            None if tokenizer_ckpt is None else str(Path(tokenizer_ckpt).absolute())
+        )
         # not submodules: kept out of the AR checkpoint (the compiled net shares its parameters)
         self._frozen: dict = {"tokenizer": None, "compiled": None}
 

@@ -22,6 +22,27 @@ from torch import Tensor
 from webdataset.tariterators import tarfile_samples
 
 
+def load_frozen_ar(path: Path, tokenizer_ckpt: str | Path | None, domain: str):
+    """The AR checkpoint ``path`` in eval mode, its tokenizer replaced by ``tokenizer_ckpt`` when
+    given. Name the tokenizer: an AR fitted before session 24 keeps the path its config gave,
+    often relative (``runs/go/...``), which then resolves against the current directory and may
+    load another run's tokenizer without a word."""
+    from videoworld.ar.module import ARModule
+
+    flag = "" if domain == "go" else f" DOMAIN={domain}"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"AR checkpoint {path} not found: run 'make ar{flag}' first "
+            "(or set model.init_args.ar_ckpt null to train on true next frames only)"
+        )
+    extra = {} if tokenizer_ckpt is None else {"tokenizer_ckpt": str(tokenizer_ckpt)}
+    if tokenizer_ckpt is not None and not Path(tokenizer_ckpt).is_file():
+        raise FileNotFoundError(
+            f"tokenizer checkpoint {tokenizer_ckpt} not found: run 'make tokenizer{flag}'"
+        )
+    return ARModule.load_from_checkpoint(path, map_location="cpu", **extra).eval()
+
+
 class GeneratedInputs:
     """The frozen VideoWorld AR model (with its tokenizer) as a source of IDM inputs.
 
@@ -29,18 +50,15 @@ class GeneratedInputs:
         ar_ckpt: checkpoint of a Go AR model that generates codes and the next frame
             (``predict: codes+video``) and knows its tokenizer (``tokenizer_ckpt``).
         batch_size: boards generated per call of the AR (bounds memory, not results).
+        tokenizer_ckpt: the tokenizer that reads the boards and draws the next frame: the one
+            the AR was fitted on (``None``: the path the AR checkpoint keeps).
     """
 
-    def __init__(self, ar_ckpt: str | Path, batch_size: int = 64) -> None:
-        from videoworld.ar.module import ARModule
-
+    def __init__(
+        self, ar_ckpt: str | Path, batch_size: int = 64, tokenizer_ckpt: str | Path | None = None
+    ) -> None:
         path = Path(ar_ckpt)
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"AR checkpoint {path} not found: run 'make ar' first "
-                "(or set model.init_args.ar_ckpt null to train on true next frames only)"
-            )
-        self.ar = ARModule.load_from_checkpoint(path, map_location="cpu").eval()
+        self.ar = load_frozen_ar(path, tokenizer_ckpt, "go")
         layout = self.ar.layout
         if self.ar.cfg.domain != "go" or not (layout.with_codes and layout.with_next):
             raise ValueError(
@@ -124,20 +142,8 @@ class RobotGeneratedInputs:
         splits: tuple[str, ...] = ("train", "val"),
         batch_size: int = 64,
     ) -> None:
-        from videoworld.ar.module import ARModule
-
         path = Path(ar_ckpt)
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"AR checkpoint {path} not found: run 'make ar DOMAIN=robot' first "
-                "(or set model.init_args.ar_ckpt null to train on true next frames only)"
-            )
-        extra = {} if tokenizer_ckpt is None else {"tokenizer_ckpt": str(tokenizer_ckpt)}
-        if tokenizer_ckpt is not None and not Path(tokenizer_ckpt).is_file():
-            raise FileNotFoundError(
-                f"tokenizer checkpoint {tokenizer_ckpt} not found: run 'make tokenizer DOMAIN=robot'"
-            )
-        self.ar = ARModule.load_from_checkpoint(path, map_location="cpu", **extra).eval()
+        self.ar = load_frozen_ar(path, tokenizer_ckpt, "robot")
         layout = self.ar.layout
         if self.ar.cfg.domain != "robot" or layout.predict != "codes+video":
             raise ValueError(

@@ -49,7 +49,7 @@ def _upstream_ckpts(config: str, overrides: Sequence[str]) -> list[str]:
 
     model = OmegaConf.to_container(OmegaConf.load(config), resolve=True)["model"]["init_args"]
     out = []
-    for key in ("ldm_ckpt", "ar_ckpt"):
+    for key in ("ldm_ckpt", "ar_ckpt", "tokenizer_ckpt"):
         flag = f"--model.init_args.{key}"
         if model.get(key) is not None and not any(o.split("=")[0] == flag for o in overrides):
             out += [flag, str(Path(model[key]).resolve())]

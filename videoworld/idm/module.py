@@ -60,7 +60,8 @@ class IDMModule(L.LightningModule):
     (:class:`videoworld.idm.data.IDMData`); validation writes ``idm_metrics.json`` in the run folder.
     ``ar_ckpt`` / ``generated_fraction``: the share of each training batch whose next frame and
     codes come from that frozen AR model (see the module docstring; 0 = scored only);
-    ``tokenizer_ckpt`` draws the robot AR's next frames (the robot AR keeps no tokenizer).
+    ``tokenizer_ckpt``: the AR's tokenizer (Go: reads the boards and draws the next frames; the
+    robot AR keeps none); ``None``: the path the AR checkpoint keeps.
     ``generated_target`` (Go): ``label`` trains every generated row towards the clip's move,
     ``consistent`` only those whose frame shows it (:meth:`_consistent`).
     ``init_ckpt``: an IDM checkpoint whose weights this fit starts from (e.g. a pre-training on
@@ -134,7 +135,9 @@ class IDMModule(L.LightningModule):
         build anywhere); fitting does."""
         if stage == "fit" and self.hparams.ar_ckpt is not None and self._generated is None:
             if self.hparams.domain == "go":
-                self._generated = GeneratedInputs(self.hparams.ar_ckpt)
+                self._generated = GeneratedInputs(
+                    self.hparams.ar_ckpt, tokenizer_ckpt=self.hparams.tokenizer_ckpt
+                )
             else:  # the robot AR needs each clip's history: the data module's exports
                 data_dir = getattr(getattr(self._trainer, "datamodule", None), "data_dir", None)
                 if data_dir is None:
