@@ -168,7 +168,8 @@ def test_eval_names_the_tokenizer_instead_of_the_ars_fit_time_path(smoke_pipelin
     ran); ``tokenizer_ckpt`` overrides it, and a missing one says which target to run."""
     import torch
 
-    from videoworld.evaluate.agent import VideoWorldPlayer, load_ar
+    from videoworld.ar.load import load_ar
+    from videoworld.evaluate.agent import VideoWorldPlayer
     from videoworld.go.board import Board
 
     runs = smoke_pipeline["runs"]
@@ -252,6 +253,7 @@ def test_consistent_generated_target_drops_rows_whose_move_code_differs(smoke_pi
     import torch.nn.functional as F
 
     from videoworld.idm.data import IDMData
+    from videoworld.idm.generated import consistent_rows
     from videoworld.idm.module import IDMModule
 
     runs, data = smoke_pipeline["runs"], smoke_pipeline["data"]
@@ -275,7 +277,7 @@ def test_consistent_generated_target_drops_rows_whose_move_code_differs(smoke_pi
             keep = torch.ones(8, dtype=torch.bool)
             keep[:4] = g_codes[:, 0] == batch["codes"][:4, 0]
             assert keep[0] and not keep[1]
-            assert torch.equal(idm._consistent(batch, 4), keep)
+            assert torch.equal(consistent_rows(idm._generated, batch, 4), keep)
         else:
             keep = torch.ones(8, dtype=torch.bool)
         with torch.no_grad():

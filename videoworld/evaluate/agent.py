@@ -44,6 +44,7 @@ import numpy as np
 import torch
 from einops import rearrange, repeat
 
+from videoworld.ar.load import load_ar, require_ckpt
 from videoworld.evaluate.players import own_eye
 from videoworld.go.augment import NUM_SYMMETRIES, symmetry_frames, symmetry_point
 from videoworld.go.board import BLACK, WHITE, Board, Move
@@ -75,13 +76,6 @@ def as_black(grid: np.ndarray, to_move: str) -> np.ndarray:
     return swapped
 
 
-def _require(path: Path, target: str, what: str) -> Path:
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{what} checkpoint {path} not found: run '{target}' first")
-    return path
-
-
 def load_ldm(path: str | Path | None) -> Any:
     """The frozen LDM: the video-only agent's source of codes for its IDM (its AR generates none;
     the IDM gets the LDM's codes of the clip ``(x_t, x^_t+1, ..., x^_t+1)``)."""
@@ -90,25 +84,8 @@ def load_ldm(path: str | Path | None) -> Any:
     if not path:
         raise ValueError("the video-only agent's IDM needs the LDM's codes: set ldm_ckpt")
     return LDMModule.load_from_checkpoint(
-        _require(Path(path), "make ldm", "LDM"), map_location="cpu"
+        require_ckpt(path, "make ldm", "LDM"), map_location="cpu"
     ).eval()
-
-
-def load_ar(path: str | Path, target: str, tokenizer_ckpt: str | Path | None = None) -> Any:
-    """An AR checkpoint (``target``: the make target that writes it) with its frozen tokenizer.
-
-    The AR's hparams keep the tokenizer's path as it was at fit time, often relative to the
-    directory the fit ran in (``runs/go/...``); ``tokenizer_ckpt`` replaces it, so an eval of
-    another ``$VW_RUNS`` reads that run's tokenizer and not one under the current directory."""
-    from videoworld.ar.module import ARModule
-
-    path = _require(Path(path), target, "AR")
-    override = {}
-    if tokenizer_ckpt:  # an init argument of the AR, as the robot IDM's generated inputs pass it
-        override["tokenizer_ckpt"] = str(
-            _require(Path(tokenizer_ckpt), "make tokenizer", "tokenizer")
-        )
-    return ARModule.load_from_checkpoint(path, map_location="cpu", **override)
 
 
 class VideoWorldAgent:
@@ -360,7 +337,7 @@ class VideoWorldPlayer:
         if mover == "idm":
             from videoworld.idm.module import load_idm
 
-            idm = load_idm(_require(Path(idm_ckpt), "make idm", "IDM"))
+            idm = load_idm(require_ckpt(idm_ckpt, "make idm", "IDM"))
             if not ar.layout.with_codes:
                 ldm = load_ldm(ldm_ckpt or spec.get("ldm_ckpt"))
         self.agent = VideoWorldAgent(

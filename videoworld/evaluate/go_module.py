@@ -26,13 +26,8 @@ from typing import Any
 import lightning as L
 import torch
 
-from videoworld.evaluate.agent import (
-    VideoWorldAgent,
-    _require,
-    class_to_move,
-    load_ar,
-    load_ldm,
-)
+from videoworld.ar.load import load_ar, require_ckpt
+from videoworld.evaluate.agent import VideoWorldAgent, class_to_move, load_ldm
 from videoworld.evaluate.arena import GameResult, run_arena, save_results, summarise
 from videoworld.evaluate.elo import DEFAULT_ANCHOR, fit_elo
 from videoworld.evaluate.go_metrics import MoveScores, board_of, paired_difference
@@ -153,7 +148,7 @@ class GoEvalModule(L.LightningModule):
         from videoworld.idm.module import load_idm
 
         hp = self.hparams
-        idm = load_idm(_require(hp.idm_ckpt, "make idm", "IDM")) if hp.mover == "idm" else None
+        idm = load_idm(require_ckpt(hp.idm_ckpt, "make idm", "IDM")) if hp.mover == "idm" else None
         for name, spec in self.agent_specs().items():
             target = "make ar" if name == "videoworld" else "make ar_video_only"
             ar = load_ar(spec["ar_ckpt"], target, spec["tokenizer_ckpt"])

@@ -23,7 +23,7 @@ import lightning as L
 import numpy as np
 import torch
 
-from videoworld.evaluate.agent import _require
+from videoworld.ar.load import load_ar, require_ckpt
 from videoworld.evaluate.robot_agent import (
     ExpertAgent,
     OracleAgent,
@@ -115,7 +115,6 @@ class RobotEvalModule(L.LightningModule):
 
     # ------------------------------------------------------------------ setup
     def setup(self, stage: str) -> None:
-        from videoworld.ar.module import ARModule
         from videoworld.ar.oracle import OracleModule
         from videoworld.ar.tokenizer import load_frozen_tokenizer
         from videoworld.idm.module import load_idm
@@ -123,18 +122,15 @@ class RobotEvalModule(L.LightningModule):
 
         hp, names = self.hparams, list(self.hparams.agents)
 
-        def load_ar(path, target):
-            return ARModule.load_from_checkpoint(_require(path, target, "AR"), map_location="cpu")
-
         idm = (
-            load_idm(_require(hp.idm_ckpt, "make idm DOMAIN=robot", "IDM"))
+            load_idm(require_ckpt(hp.idm_ckpt, "make idm DOMAIN=robot", "IDM"))
             if {"videoworld", "video-only"} & set(names)
             else None
         )
         tokenizer = None
         if hp.tokenizer_ckpt is not None and set(names) - {"expert"}:
             tokenizer = load_frozen_tokenizer(
-                _require(hp.tokenizer_ckpt, "make tokenizer DOMAIN=robot", "tokenizer")
+                require_ckpt(hp.tokenizer_ckpt, "make tokenizer DOMAIN=robot", "tokenizer")
             )
         if "videoworld" in names:
             ar = load_ar(hp.ar_ckpt, "make ar DOMAIN=robot")
@@ -144,7 +140,7 @@ class RobotEvalModule(L.LightningModule):
             tokenizer = tokenizer or ar.tokenizer
         if "video-only" in names:
             ldm = LDMModule.load_from_checkpoint(
-                _require(hp.ldm_ckpt, "make ldm DOMAIN=robot", "LDM"), map_location="cpu"
+                require_ckpt(hp.ldm_ckpt, "make ldm DOMAIN=robot", "LDM"), map_location="cpu"
             ).eval()
             vo = load_ar(hp.video_only_ckpt, "make ar_video_only DOMAIN=robot")
             self.agents["video-only"] = VideoWorldAgent(
@@ -154,7 +150,7 @@ class RobotEvalModule(L.LightningModule):
             if tokenizer is None:
                 raise ValueError("the oracle needs a tokenizer: set model.init_args.tokenizer_ckpt")
             oracle = OracleModule.load_from_checkpoint(
-                _require(hp.oracle_ckpt, "make ar_oracle DOMAIN=robot", "oracle"),
+                require_ckpt(hp.oracle_ckpt, "make ar_oracle DOMAIN=robot", "oracle"),
                 map_location="cpu",
             )
             self.agents["oracle"] = OracleAgent(oracle, tokenizer)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -21,26 +22,46 @@ from einops import rearrange
 from torch import Tensor
 from webdataset.tariterators import tarfile_samples
 
+from videoworld.ar.load import load_ar
 
-def load_frozen_ar(path: Path, tokenizer_ckpt: str | Path | None, domain: str):
-    """The AR checkpoint ``path`` in eval mode, its tokenizer replaced by ``tokenizer_ckpt`` when
-    given. Name the tokenizer: an AR fitted before session 24 keeps the path its config gave,
-    often relative (``runs/go/...``), which then resolves against the current directory and may
-    load another run's tokenizer without a word."""
-    from videoworld.ar.module import ARModule
+# the way out when the AR is missing: the IDM can fit without generated inputs
+NO_AR = "or set model.init_args.ar_ckpt null to train on true next frames only"
 
-    flag = "" if domain == "go" else f" DOMAIN={domain}"
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"AR checkpoint {path} not found: run 'make ar{flag}' first "
-            "(or set model.init_args.ar_ckpt null to train on true next frames only)"
+
+def generated_inputs(hparams: Any, data_dir: str | Path | None):
+    """The IDM's source of generated inputs from its ``hparams`` (``domain``, ``ar_ckpt``,
+    ``tokenizer_ckpt``); the robot's needs ``data_dir``, the data module's root, whose exports
+    hold the histories the AR continues."""
+    if hparams.domain == "go":
+        return GeneratedInputs(hparams.ar_ckpt, tokenizer_ckpt=hparams.tokenizer_ckpt)
+    if data_dir is None:
+        raise ValueError(
+            "the robot IDM's ar_ckpt needs a Trainer with the IDM data module (its data_dir "
+            "holds the exports the AR's histories come from)"
         )
-    extra = {} if tokenizer_ckpt is None else {"tokenizer_ckpt": str(tokenizer_ckpt)}
-    if tokenizer_ckpt is not None and not Path(tokenizer_ckpt).is_file():
-        raise FileNotFoundError(
-            f"tokenizer checkpoint {tokenizer_ckpt} not found: run 'make tokenizer{flag}'"
-        )
-    return ARModule.load_from_checkpoint(path, map_location="cpu", **extra).eval()
+    return RobotGeneratedInputs(hparams.ar_ckpt, data_dir, hparams.tokenizer_ckpt)
+
+
+def consistent_rows(generated: GeneratedInputs, batch: dict[str, Any], k: int) -> Tensor:
+    """Rows of a Go IDM batch to keep [B] with ``generated_target: consistent``: the true rows,
+    and the first ``k`` (generated) rows where the AR's move code z^1 is the true clip's (the
+    LDM's z^1 names the move), so that their frame shows the move they are labelled with. A
+    generated row's target is the clip's true move though the AR may have drawn another; with
+    ``label`` every row counts, and from those the IDM learns to guess the move from x_t: a
+    policy of its own, from the labels, where it should read the AR's."""
+    _, g_codes = generated(batch["__key__"][:k], batch["frames"][:k, 0])
+    keep = torch.ones(batch["codes"].shape[0], dtype=torch.bool, device=batch["codes"].device)
+    keep[:k] = g_codes[:, 0].to(keep.device) == batch["codes"][:k, 0]
+    return keep
+
+
+def select_rows(batch: dict[str, Any], keep: Tensor) -> dict[str, Any]:
+    """The rows of ``batch`` where ``keep`` [B] is true (tensors and per-sample lists alike)."""
+    mask = keep.tolist()
+    return {
+        name: value[keep] if torch.is_tensor(value) else [v for v, m in zip(value, mask) if m]
+        for name, value in batch.items()
+    }
 
 
 class GeneratedInputs:
@@ -58,7 +79,7 @@ class GeneratedInputs:
         self, ar_ckpt: str | Path, batch_size: int = 64, tokenizer_ckpt: str | Path | None = None
     ) -> None:
         path = Path(ar_ckpt)
-        self.ar = load_frozen_ar(path, tokenizer_ckpt, "go")
+        self.ar = load_ar(path, "make ar", tokenizer_ckpt, NO_AR)
         layout = self.ar.layout
         if self.ar.cfg.domain != "go" or not (layout.with_codes and layout.with_next):
             raise ValueError(
@@ -143,7 +164,7 @@ class RobotGeneratedInputs:
         batch_size: int = 64,
     ) -> None:
         path = Path(ar_ckpt)
-        self.ar = load_frozen_ar(path, tokenizer_ckpt, "robot")
+        self.ar = load_ar(path, "make ar DOMAIN=robot", tokenizer_ckpt, NO_AR)
         layout = self.ar.layout
         if self.ar.cfg.domain != "robot" or layout.predict != "codes+video":
             raise ValueError(

@@ -36,20 +36,17 @@ import torch.nn.functional as F
 
 from videoworld.envs.proprio import PROPRIO_DIM, proprio_features
 from videoworld.idm.checkpoints import init_state, ldm_code_table
-from videoworld.idm.generated import GeneratedInputs, RobotGeneratedInputs
+from videoworld.idm.generated import (
+    GeneratedInputs,
+    RobotGeneratedInputs,
+    consistent_rows,
+    generated_inputs,
+    select_rows,
+)
 from videoworld.idm.metrics import CONTINUOUS_NAMES, GRIPPER, Sums, go_summary, robot_summary
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
 
 METRICS_FILE = "idm_metrics.json"
-
-
-def _rows(batch: dict[str, Any], keep: torch.Tensor) -> dict[str, Any]:
-    """The rows of ``batch`` where ``keep`` [B] is true (tensors and per-sample lists alike)."""
-    mask = keep.tolist()
-    return {
-        name: value[keep] if torch.is_tensor(value) else [v for v, m in zip(value, mask) if m]
-        for name, value in batch.items()
-    }
 
 
 class IDMModule(L.LightningModule):
@@ -63,7 +60,8 @@ class IDMModule(L.LightningModule):
     ``tokenizer_ckpt``: the AR's tokenizer (Go: reads the boards and draws the next frames; the
     robot AR keeps none); ``None``: the path the AR checkpoint keeps.
     ``generated_target`` (Go): ``label`` trains every generated row towards the clip's move,
-    ``consistent`` only those whose frame shows it (:meth:`_consistent`).
+    ``consistent`` only those whose frame shows it
+    (:func:`videoworld.idm.generated.consistent_rows`).
     ``init_ckpt``: an IDM checkpoint whose weights this fit starts from (e.g. a pre-training on
     true next frames, fine-tuned here with the AR's generated inputs); the optimiser starts afresh.
     """
@@ -134,20 +132,8 @@ class IDMModule(L.LightningModule):
         IDM reads codes exactly as the LDM wrote them. Building the module needs no LDM (configs
         build anywhere); fitting does."""
         if stage == "fit" and self.hparams.ar_ckpt is not None and self._generated is None:
-            if self.hparams.domain == "go":
-                self._generated = GeneratedInputs(
-                    self.hparams.ar_ckpt, tokenizer_ckpt=self.hparams.tokenizer_ckpt
-                )
-            else:  # the robot AR needs each clip's history: the data module's exports
-                data_dir = getattr(getattr(self._trainer, "datamodule", None), "data_dir", None)
-                if data_dir is None:
-                    raise ValueError(
-                        "the robot IDM's ar_ckpt needs a Trainer with the IDM data module (its "
-                        "data_dir holds the exports the AR's histories come from)"
-                    )
-                self._generated = RobotGeneratedInputs(
-                    self.hparams.ar_ckpt, data_dir, self.hparams.tokenizer_ckpt
-                )
+            dm = getattr(self._trainer, "datamodule", None)
+            self._generated = generated_inputs(self.hparams, getattr(dm, "data_dir", None))
         if stage != "fit":
             return
         path = self.hparams.ldm_ckpt
@@ -292,27 +278,15 @@ class IDMModule(L.LightningModule):
         k = round(self.hparams.generated_fraction * batch["frames"].shape[0])  # shuffled rows
         k = k if self._generated is not None else 0
         if k and self.hparams.generated_target == "consistent":  # only the kept rows go forward
-            keep = self._consistent(batch, k)
+            keep = consistent_rows(self._generated, batch, k)
             if not keep.any():  # generated rows only, none consistent: nothing to learn from
                 return None  # Lightning skips the step
-            batch, k = _rows(batch, keep), int(keep[:k].sum())
+            batch, k = select_rows(batch, keep), int(keep[:k].sum())
         loss = self._loss(self._outputs(batch, k), batch)
         self.log("train/loss", loss, prog_bar=True, batch_size=batch["frames"].shape[0])
         value = loss.item()
         self._train_loss = [self._train_loss[0] if self._train_loss else value, value]
         return loss
-
-    def _consistent(self, batch: dict[str, Any], generated: int) -> torch.Tensor:
-        """Rows to keep [B] with ``generated_target: consistent``: the true rows, and the first
-        ``generated`` rows where the AR's move code z^1 is the true clip's (the LDM's z^1 names
-        the move), so that their frame shows the move they are labelled with. A generated row's
-        target is the clip's true move though the AR may have drawn another; with ``label``
-        every row counts, and from those the IDM learns to guess the move from x_t: a policy of
-        its own, from the labels, where it should read the AR's."""
-        _, g_codes = self._generated(batch["__key__"][:generated], batch["frames"][:generated, 0])
-        keep = torch.ones(batch["codes"].shape[0], dtype=torch.bool, device=batch["codes"].device)
-        keep[:generated] = g_codes[:, 0].to(keep.device) == batch["codes"][:generated, 0]
-        return keep
 
     def validation_step(self, batch: dict[str, Any], batch_idx: int) -> None:
         out = self._outputs(batch)
