@@ -117,13 +117,13 @@ def test_go_data_recipe_arguments_of_each_tier(tier, want, tmp_path):
     assert (want in line) if want else ("--symmetries" not in line and "--image-size" not in line)
 
 
-def _dry_all(tmp_path, *args: str) -> subprocess.CompletedProcess:
-    """`make -n all ARGS` with data and runs under ``tmp_path``: the commands it would run. The
+def _dry_all(tmp_path, *args: str, target: str = "all") -> subprocess.CompletedProcess:
+    """`make -n TARGET ARGS` with data and runs under ``tmp_path``: the commands it would run. The
     outer make's flags are dropped (under `make test` they would add "Entering directory" lines)."""
     env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
     env |= {"VW_DATA": str(tmp_path / "data"), "VW_RUNS": str(tmp_path / "runs")}
     return subprocess.run(
-        ["make", "-n", "all", *args],
+        ["make", "-n", target, *args],
         cwd=ROOT,
         env=env,
         capture_output=True,
@@ -133,8 +133,9 @@ def _dry_all(tmp_path, *args: str) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("jobs", ["2", "1"])
 def test_make_all_lanes_share_the_cores(jobs, tmp_path):
-    """`make all` (JOBS=2) trains the LDM beside the tokenizer and the video-only AR, one torch
-    thread each; the AR, IDM and eval, and everything with JOBS=1, keep every core."""
+    """`make all` (JOBS=2) trains the LDM beside the tokenizer and the video-only AR, and then
+    Go's AR beside its IDM, one torch thread each; the eval, and everything with JOBS=1, keep
+    every core."""
     dry = _dry_all(tmp_path, "TIER=smoke", f"JOBS={jobs}")
     assert dry.returncode == 0, dry.stderr
     out = dry.stdout
@@ -144,12 +145,26 @@ def test_make_all_lanes_share_the_cores(jobs, tmp_path):
         if "videoworld fit --config" in line
         for config in [line.split("--config ")[1].split()[0]]
     }
-    lane = {f"configs/smoke/{s}.yaml" for s in ("tokenizer", "ldm", "ar_video_only")}
-    assert set(fits) == lane | {"configs/smoke/ar.yaml", "configs/smoke/idm.yaml"}, out
-    for config, line in fits.items():
-        one_thread = line.startswith("OMP_NUM_THREADS=1 ")
-        assert one_thread == (jobs == "2" and config in lane), line
+    lane = {f"configs/smoke/{s}.yaml" for s in ("tokenizer", "ldm", "ar_video_only", "ar", "idm")}
+    assert set(fits) == lane, out
+    for line in fits.values():
+        assert line.startswith("OMP_NUM_THREADS=1 ") == (jobs == "2"), line
+    (test,) = [x for x in out.splitlines() if "videoworld test --config" in x]
+    assert not test.startswith("OMP_NUM_THREADS"), test
     assert f"-j{jobs}" in out
+
+
+@pytest.mark.parametrize("tier, waits", [("default", False), ("smoke", True)])
+def test_go_idm_waits_for_the_ar_only_when_it_reads_the_ars_outputs(tier, waits, tmp_path):
+    """The Go IDM needs the AR only where its config sets ``ar_ckpt`` (the smoke tier: generated
+    inputs); the CPU default trains on true next frames, so `make idm` fits no AR and `make all`
+    can train the two side by side."""
+    dry = _dry_all(tmp_path, f"TIER={tier}", target="idm")
+    assert dry.returncode == 0, dry.stderr
+    cfg = "configs" if tier == "default" else f"configs/{tier}"
+    fits = [x.split("--config ")[1].split()[0] for x in dry.stdout.splitlines() if " fit " in x]
+    assert fits[-1] == f"{cfg}/idm.yaml", dry.stdout
+    assert (f"{cfg}/ar.yaml" in fits) == waits, fits
 
 
 def test_paper_tier_runs_one_stage_at_a_time(tmp_path):
