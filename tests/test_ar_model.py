@@ -316,6 +316,21 @@ def test_module_errors_name_the_fix():
         lazy.setup("fit")
 
 
+def test_load_ar_names_the_make_target_of_what_is_missing(tmp_path):
+    """The shared AR loader (IDM's generated inputs, both evals) says which target writes the
+    missing checkpoint, the tokenizer's for the AR's domain, and the caller's other way out."""
+    from videoworld.ar.load import load_ar
+
+    missing = tmp_path / "ar.ckpt"
+    with pytest.raises(FileNotFoundError, match=r"run 'make ar DOMAIN=robot' first \(or skip\)"):
+        load_ar(missing, "make ar DOMAIN=robot", hint="or skip")
+    missing.write_bytes(b"")  # the AR is there; its tokenizer is checked before anything loads
+    with pytest.raises(FileNotFoundError, match="none.ckpt not found: run 'make tokenizer DOMAIN"):
+        load_ar(missing, "make ar_video_only DOMAIN=robot", tmp_path / "none.ckpt")
+    with pytest.raises(FileNotFoundError, match="run 'make tokenizer' first"):
+        load_ar(missing, "make ar", tmp_path / "none.ckpt")
+
+
 def test_optimiser_warms_up_decays_and_spares_vectors_from_weight_decay():
     net = _net()
     o = OptimConfig(lr=1.0, weight_decay=0.1, warmup_steps=10, min_lr_ratio=0.1)
