@@ -35,7 +35,8 @@ model:
     # offline eval, IDM seeds 0 / 1 (docs/BENCHMARKS.md, "Go main job", session 24):
     #   consistent:  VideoWorld legal 97.1 / 96.9%, Best-Action 11.1 / 11.4%
     #   true frames: VideoWorld legal 98.5 / 99.2%, Best-Action 11.4 / 11.2%
-    # (video-only 6.7% with each: it passes on every position)
+    # (video-only 6.7% with each: it passes on every position). With ar_ckpt set (a quoted path,
+    # as above) `make` also waits for the AR; with null the two train side by side (session 25).
     ar_ckpt: null
     tokenizer_ckpt: null
     generated_fraction: 0.5
