@@ -17,7 +17,7 @@ VW := $(VENV)/bin/videoworld
 # the stages that share the cores in `make all`'s lanes (see JOBS below) run with this prefix
 VW_LANE := $(if $(LANE_THREADS),OMP_NUM_THREADS=$(LANE_THREADS) )$(VW)
 # Go's AR and IDM wait for the LDM's codes only, and in the lanes they train side by side, one
-# thread each (session 25: 10.9 min for the two against 18.1 one after the other on every
+# thread each (session 25: 10.9 min for the two against 17.9 one after the other on every
 # thread); the robot's keep every thread, as its chain's budget was measured that way
 VW_AFTER_LDM := $(if $(filter go,$(DOMAIN)),$(VW_LANE),$(VW))
 TORCH_SPEC ?= torch==2.13.0

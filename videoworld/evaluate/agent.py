@@ -171,23 +171,30 @@ class VideoWorldAgent:
         the models' device (with ``branch``: the log of the pooled move probabilities, and the
         most likely branch's frame and codes; with ``symmetries``: the log of the move
         probabilities averaged over the turned copies)."""
-        n = self.symmetries
-        if n == 1:
+        if self.symmetries == 1:
             return self._propose(frames, temperature, top_k)
+        copies, out = self.symmetry_copies(frames, temperature, top_k)
+        b = frames.shape[0]
+        codes = out["codes"]
+        return {
+            "logits": copies.mean(0).clamp_min(1e-12).log(),
+            "next_frame": out["next_frame"][:b],
+            "codes": None if codes is None else codes[:b],
+        }
+
+    def symmetry_copies(
+        self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Each turned copy's move probabilities, mapped back to the board as played:
+        [symmetries, B, 82], and the turned batch's raw proposal (copy-major rows)."""
+        n = self.symmetries
         hwc = rearrange(frames.cpu(), "b c y x -> b y x c").numpy()
         turned = np.stack([symmetry_frames(hwc, k) for k in range(n)])  # [n, B, S, S, 3]
         batch = torch.from_numpy(rearrange(turned, "n b y x c -> (n b) c y x")).contiguous()
         out = self._propose(batch, temperature, top_k)
         probs = rearrange(torch.softmax(out["logits"].float(), -1), "(n b) m -> n b m", n=n)
         # copy k's probability of the point that symmetry k sends class c to is class c's
-        back = torch.stack([probs[k][:, self._sym_perm[k]] for k in range(n)])
-        b = frames.shape[0]
-        codes = out["codes"]
-        return {
-            "logits": back.mean(0).clamp_min(1e-12).log(),
-            "next_frame": out["next_frame"][:b],
-            "codes": None if codes is None else codes[:b],
-        }
+        return torch.stack([probs[k][:, self._sym_perm[k]] for k in range(n)]), out
 
     def _propose(
         self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0
