@@ -51,10 +51,14 @@ include stages/data.mk
 # JOBS=1 runs the stages one by one on every core, as `make <stage>` always does, and is the
 # paper tier's default (its stages each want the whole GPU node).
 JOBS ?= $(if $(filter paper,$(TIER)),1,2)
+# the order make starts ready stages in: Go names its IDM before its AR, so the IDM (the longer
+# of the two) takes the lane the LDM frees while the video-only AR still holds the other, and the
+# AR follows when that ends (with the AR first, the IDM ran its last ~5 min alone: session 25)
+ALL_ORDER = $(if $(filter go,$(DOMAIN)),$(patsubst ar,idm ar,$(filter-out idm,$(ALL_TARGETS))),$(ALL_TARGETS))
 
 .PHONY: all help test lint format clean-runs
 all: | setup ## the main job: every stage of DOMAIN on the tier's configs
-	@$(MAKE) --no-print-directory -j$(JOBS) $(if $(filter 1,$(JOBS)),,LANE_THREADS=1) $(ALL_TARGETS)
+	@$(MAKE) --no-print-directory -j$(JOBS) $(if $(filter 1,$(JOBS)),,LANE_THREADS=1) $(ALL_ORDER)
 	@echo "done: $(ALL_TARGETS) for DOMAIN=$(DOMAIN) TIER=$(TIER); runs in $(RUNS), report in $(RUNS)/report.md"
 
 test: setup ## run the test suite (fails if no test ran)

@@ -323,12 +323,14 @@ def test_load_ar_names_the_make_target_of_what_is_missing(tmp_path):
 
     missing = tmp_path / "ar.ckpt"
     with pytest.raises(FileNotFoundError, match=r"run 'make ar DOMAIN=robot' first \(or skip\)"):
-        load_ar(missing, "make ar DOMAIN=robot", hint="or skip")
+        load_ar(missing, "ar", "robot", hint="or skip")
     missing.write_bytes(b"")  # the AR is there; its tokenizer is checked before anything loads
     with pytest.raises(FileNotFoundError, match="none.ckpt not found: run 'make tokenizer DOMAIN"):
-        load_ar(missing, "make ar_video_only DOMAIN=robot", tmp_path / "none.ckpt")
+        load_ar(missing, "ar_video_only", "robot", tmp_path / "none.ckpt")
     with pytest.raises(FileNotFoundError, match="run 'make tokenizer' first"):
-        load_ar(missing, "make ar", tmp_path / "none.ckpt")
+        load_ar(missing, tokenizer_ckpt=tmp_path / "none.ckpt")
+    with pytest.raises(FileNotFoundError, match=r"run 'make ar_oracle DOMAIN=robot' first"):
+        load_ar(tmp_path / "gone.ckpt", "ar_oracle", "robot")
 
 
 def test_optimiser_warms_up_decays_and_spares_vectors_from_weight_decay():

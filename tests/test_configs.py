@@ -154,6 +154,22 @@ def test_make_all_lanes_share_the_cores(jobs, tmp_path):
     assert f"-j{jobs}" in out
 
 
+@pytest.mark.parametrize("domain", ["go", "robot"])
+def test_make_all_names_gos_idm_before_its_ar(domain, tmp_path):
+    """With -j, make starts the ready goals in the order they are named: Go's IDM comes before its
+    AR, so it takes the lane the LDM frees first; the robot keeps the stages' order (its chain's
+    budget was measured with it)."""
+    dry = _dry_all(tmp_path, f"DOMAIN={domain}", "JOBS=2")
+    assert dry.returncode == 0, dry.stderr
+    (sub_make,) = [x for x in dry.stdout.splitlines() if x.startswith("make --no-print-directory")]
+    goals = sub_make.split()[4:]
+    assert sorted(goals) == sorted(set(goals)), goals
+    assert {"data", "tokenizer", "ldm", "ar", "ar_video_only", "idm", "eval"} <= set(goals), goals
+    assert (goals.index("idm") < goals.index("ar")) == (domain == "go"), goals
+    assert goals.index("ar") < goals.index("ar_video_only"), goals
+    assert goals[-1 if domain == "go" else -2] == "eval", goals
+
+
 @pytest.mark.parametrize("tier, waits", [("default", False), ("smoke", True)])
 def test_go_idm_waits_for_the_ar_only_when_it_reads_the_ars_outputs(tier, waits, tmp_path):
     """The Go IDM needs the AR only where its config sets ``ar_ckpt`` (the smoke tier: generated

@@ -182,7 +182,7 @@ def test_eval_names_the_tokenizer_instead_of_the_ars_fit_time_path(smoke_pipelin
     with pytest.raises(FileNotFoundError):
         VideoWorldPlayer(ar_ckpt=str(moved), **kw)  # its own path: gone
     with pytest.raises(FileNotFoundError, match="make tokenizer"):
-        load_ar(moved, "make ar", tmp_path / "none.ckpt")
+        load_ar(moved, tokenizer_ckpt=tmp_path / "none.ckpt")
     board = Board.from_moves([("b", (2, 2)), ("w", (6, 5))])
     named = VideoWorldPlayer(ar_ckpt=str(moved), tokenizer_ckpt=tok, **kw).agent
     own = VideoWorldPlayer(ar_ckpt=str(runs / "ar/checkpoints/best.ckpt"), **kw).agent

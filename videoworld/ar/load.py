@@ -13,6 +13,11 @@ from pathlib import Path
 from typing import Any
 
 
+def make_target(stage: str, domain: str = "go") -> str:
+    """The make command that writes ``stage``'s checkpoint for ``domain`` (Go is the default)."""
+    return f"make {stage}" + ("" if domain == "go" else f" DOMAIN={domain}")
+
+
 def require_ckpt(path: str | Path, target: str, what: str, hint: str = "") -> Path:
     """``path`` as a Path if it is a file, else FileNotFoundError naming the make ``target`` that
     writes it (and ``hint``, another way out, in brackets)."""
@@ -25,18 +30,19 @@ def require_ckpt(path: str | Path, target: str, what: str, hint: str = "") -> Pa
 
 def load_ar(
     path: str | Path,
-    target: str = "make ar",
+    stage: str = "ar",
+    domain: str = "go",
     tokenizer_ckpt: str | Path | None = None,
     hint: str = "",
 ) -> Any:
-    """The AR checkpoint ``path`` (``target``: the make target that writes it) in eval mode on
-    the CPU, its frozen tokenizer replaced by ``tokenizer_ckpt`` when given (the tokenizer's make
-    target is ``target``'s with ``tokenizer`` for the stage, so ``DOMAIN=robot`` carries over)."""
+    """The AR checkpoint ``path`` in eval mode on the CPU, its frozen tokenizer replaced by
+    ``tokenizer_ckpt`` when given. A missing file's error names the make target that writes it:
+    ``stage`` (``ar``, ``ar_video_only``, ``ar_oracle``) or the tokenizer, for ``domain``."""
     from videoworld.ar.module import ARModule
 
-    path = require_ckpt(path, target, "AR", hint)
+    path = require_ckpt(path, make_target(stage, domain), "AR", hint)
     override = {}
     if tokenizer_ckpt:  # an init argument of the AR
-        tok_target = " ".join(["make", "tokenizer", *target.split()[2:]])
-        override["tokenizer_ckpt"] = str(require_ckpt(tokenizer_ckpt, tok_target, "tokenizer"))
+        target = make_target("tokenizer", domain)
+        override["tokenizer_ckpt"] = str(require_ckpt(tokenizer_ckpt, target, "tokenizer"))
     return ARModule.load_from_checkpoint(path, map_location="cpu", **override).eval()

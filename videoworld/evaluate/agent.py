@@ -339,7 +339,7 @@ class VideoWorldPlayer:
 
         torch.set_num_threads(threads)
         self.name = name
-        ar = load_ar(ar_ckpt, "make ar", tokenizer_ckpt)
+        ar = load_ar(ar_ckpt, tokenizer_ckpt=tokenizer_ckpt)
         idm = ldm = None
         if mover == "idm":
             from videoworld.idm.module import load_idm

@@ -150,8 +150,8 @@ class GoEvalModule(L.LightningModule):
         hp = self.hparams
         idm = load_idm(require_ckpt(hp.idm_ckpt, "make idm", "IDM")) if hp.mover == "idm" else None
         for name, spec in self.agent_specs().items():
-            target = "make ar" if name == "videoworld" else "make ar_video_only"
-            ar = load_ar(spec["ar_ckpt"], target, spec["tokenizer_ckpt"])
+            stage = "ar" if name == "videoworld" else "ar_video_only"
+            ar = load_ar(spec["ar_ckpt"], stage, tokenizer_ckpt=spec["tokenizer_ckpt"])
             ldm = load_ldm(hp.ldm_ckpt) if idm is not None and not ar.layout.with_codes else None
             self.agents[name] = VideoWorldAgent(
                 ar,

@@ -23,7 +23,7 @@ import lightning as L
 import numpy as np
 import torch
 
-from videoworld.ar.load import load_ar, require_ckpt
+from videoworld.ar.load import load_ar, make_target, require_ckpt
 from videoworld.evaluate.robot_agent import (
     ExpertAgent,
     OracleAgent,
@@ -123,26 +123,26 @@ class RobotEvalModule(L.LightningModule):
         hp, names = self.hparams, list(self.hparams.agents)
 
         idm = (
-            load_idm(require_ckpt(hp.idm_ckpt, "make idm DOMAIN=robot", "IDM"))
+            load_idm(require_ckpt(hp.idm_ckpt, make_target("idm", "robot"), "IDM"))
             if {"videoworld", "video-only"} & set(names)
             else None
         )
         tokenizer = None
         if hp.tokenizer_ckpt is not None and set(names) - {"expert"}:
             tokenizer = load_frozen_tokenizer(
-                require_ckpt(hp.tokenizer_ckpt, "make tokenizer DOMAIN=robot", "tokenizer")
+                require_ckpt(hp.tokenizer_ckpt, make_target("tokenizer", "robot"), "tokenizer")
             )
         if "videoworld" in names:
-            ar = load_ar(hp.ar_ckpt, "make ar DOMAIN=robot")
+            ar = load_ar(hp.ar_ckpt, "ar", "robot")
             self.agents["videoworld"] = VideoWorldAgent(
                 ar, idm, None, "videoworld", hp.temperature, hp.top_k, hp.seed, tokenizer
             )
             tokenizer = tokenizer or ar.tokenizer
         if "video-only" in names:
             ldm = LDMModule.load_from_checkpoint(
-                require_ckpt(hp.ldm_ckpt, "make ldm DOMAIN=robot", "LDM"), map_location="cpu"
+                require_ckpt(hp.ldm_ckpt, make_target("ldm", "robot"), "LDM"), map_location="cpu"
             ).eval()
-            vo = load_ar(hp.video_only_ckpt, "make ar_video_only DOMAIN=robot")
+            vo = load_ar(hp.video_only_ckpt, "ar_video_only", "robot")
             self.agents["video-only"] = VideoWorldAgent(
                 vo, idm, ldm, "video-only", hp.temperature, hp.top_k, hp.seed, tokenizer
             )
@@ -150,7 +150,7 @@ class RobotEvalModule(L.LightningModule):
             if tokenizer is None:
                 raise ValueError("the oracle needs a tokenizer: set model.init_args.tokenizer_ckpt")
             oracle = OracleModule.load_from_checkpoint(
-                require_ckpt(hp.oracle_ckpt, "make ar_oracle DOMAIN=robot", "oracle"),
+                require_ckpt(hp.oracle_ckpt, make_target("ar_oracle", "robot"), "oracle"),
                 map_location="cpu",
             )
             self.agents["oracle"] = OracleAgent(oracle, tokenizer)

@@ -79,7 +79,7 @@ class GeneratedInputs:
         self, ar_ckpt: str | Path, batch_size: int = 64, tokenizer_ckpt: str | Path | None = None
     ) -> None:
         path = Path(ar_ckpt)
-        self.ar = load_ar(path, "make ar", tokenizer_ckpt, NO_AR)
+        self.ar = load_ar(path, tokenizer_ckpt=tokenizer_ckpt, hint=NO_AR)
         layout = self.ar.layout
         if self.ar.cfg.domain != "go" or not (layout.with_codes and layout.with_next):
             raise ValueError(
@@ -164,7 +164,7 @@ class RobotGeneratedInputs:
         batch_size: int = 64,
     ) -> None:
         path = Path(ar_ckpt)
-        self.ar = load_ar(path, "make ar DOMAIN=robot", tokenizer_ckpt, NO_AR)
+        self.ar = load_ar(path, "ar", "robot", tokenizer_ckpt, NO_AR)
         layout = self.ar.layout
         if self.ar.cfg.domain != "robot" or layout.predict != "codes+video":
             raise ValueError(
