@@ -48,9 +48,11 @@ include stages/data.mk
 # trains beside the tokenizer, its exports and the video-only AR, each with LANE_THREADS torch
 # thread(s); the AR and the IDM wait for the LDM's codes (Go: then side by side, one thread each),
 # and the eval for every stage, on every core.
-# JOBS=1 runs the stages one by one on every core, as `make <stage>` always does, and is the
-# paper tier's default (its stages each want the whole GPU node).
-JOBS ?= $(if $(filter paper,$(TIER)),1,2)
+# JOBS=1 runs the stages one by one on every core, as `make <stage>` always does. It is the
+# paper tier's default (its stages each want the whole GPU node) and the robot's: its longest
+# stage, the tokenizer's 2500 steps, took 39.6 min at one thread in the lanes (session 26) against
+# 15.7 min on both threads one stage at a time (session 16: the chain in 70.9 min).
+JOBS ?= $(if $(filter paper,$(TIER))$(filter robot,$(DOMAIN)),1,2)
 # the order make starts ready stages in: Go names its IDM before its AR, so the IDM (the longer
 # of the two) takes the lane the LDM frees while the video-only AR still holds the other, and the
 # AR follows when that ends (with the AR first, the IDM ran its last ~5 min alone: session 25)

@@ -183,12 +183,17 @@ def test_go_idm_waits_for_the_ar_only_when_it_reads_the_ars_outputs(tier, waits,
     assert (f"{cfg}/ar.yaml" in fits) == waits, fits
 
 
-def test_paper_tier_runs_one_stage_at_a_time(tmp_path):
-    dry = _dry_all(tmp_path, "TIER=paper")
+@pytest.mark.parametrize(
+    "arg, cfg", [("TIER=paper", "configs/paper"), ("DOMAIN=robot", "configs/robot")]
+)
+def test_paper_tier_and_robot_run_one_stage_at_a_time(arg, cfg, tmp_path):
+    """The paper tier's stages each want the whole node, and the robot's tokenizer, its longest
+    stage, is slowest at one thread in a lane: both chains run their stages one by one."""
+    dry = _dry_all(tmp_path, arg)
     assert dry.returncode == 0, dry.stderr
     out = dry.stdout
     (sub_make,) = [x for x in out.splitlines() if x.startswith("make --no-print-directory -j")]
     assert sub_make.startswith("make --no-print-directory -j1 "), out
-    assert "videoworld fit --config configs/paper/ldm.yaml" in out
-    assert "videoworld test --config configs/paper/eval.yaml" in out  # the chain ends in the eval
+    assert f"videoworld fit --config {cfg}/ldm.yaml" in out
+    assert f"videoworld test --config {cfg}/eval.yaml" in out  # the chain ends in the eval
     assert "OMP_NUM_THREADS" not in out, out
