@@ -157,8 +157,8 @@ def test_make_all_lanes_share_the_cores(jobs, tmp_path):
 @pytest.mark.parametrize("domain", ["go", "robot"])
 def test_make_all_names_gos_idm_before_its_ar(domain, tmp_path):
     """With -j, make starts the ready goals in the order they are named: Go's IDM comes before its
-    AR, so it takes the lane the LDM frees first; the robot keeps the stages' order (its chain's
-    budget was measured with it)."""
+    AR, so it takes the lane the LDM frees first; the robot (in lanes only with JOBS=2) keeps the
+    stages' order."""
     dry = _dry_all(tmp_path, f"DOMAIN={domain}", "JOBS=2")
     assert dry.returncode == 0, dry.stderr
     (sub_make,) = [x for x in dry.stdout.splitlines() if x.startswith("make --no-print-directory")]
