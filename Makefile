@@ -16,10 +16,6 @@ PY := $(VENV)/bin/python
 VW := $(VENV)/bin/videoworld
 # the stages that share the cores in `make all`'s lanes (see JOBS below) run with this prefix
 VW_LANE := $(if $(LANE_THREADS),OMP_NUM_THREADS=$(LANE_THREADS) )$(VW)
-# Go's AR and IDM wait for the LDM's codes only, and in the lanes they train side by side, one
-# thread each (session 25: 10.9 min for the two against 17.9 one after the other on every
-# thread); the robot's keep every thread, as its chain's budget was measured that way
-VW_AFTER_LDM := $(if $(filter go,$(DOMAIN)),$(VW_LANE),$(VW))
 TORCH_SPEC ?= torch==2.13.0
 STAMP := $(VENV)/.setup.stamp
 
@@ -46,7 +42,7 @@ include stages/data.mk
 
 # `make all` runs the stages in JOBS lanes. The LDM needs only the frames, so with JOBS=2 it
 # trains beside the tokenizer, its exports and the video-only AR, each with LANE_THREADS torch
-# thread(s); the AR and the IDM wait for the LDM's codes (Go: then side by side, one thread each),
+# thread(s); the AR and the IDM wait for the LDM's codes (then side by side, one thread each),
 # and the eval for every stage, on every core.
 # JOBS=1 runs the stages one by one on every core, as `make <stage>` always does. It is the
 # paper tier's default (its stages each want the whole GPU node) and the robot's: its longest

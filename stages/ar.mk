@@ -19,7 +19,7 @@ ar_video_only: $(AR_VIDEO_ONLY_CKPT) ## train the video-only transformer baselin
 ALL_TARGETS += ar ar_video_only
 
 $(AR_CKPT): $(CFG)/ar.yaml $(AR_TOKENS) $(AR_CODES) | setup
-	$(VW_AFTER_LDM) fit --config $(CFG)/ar.yaml $(AR_ARGS)
+	$(VW_LANE) fit --config $(CFG)/ar.yaml $(AR_ARGS)
 
 $(AR_VIDEO_ONLY_CKPT): $(CFG)/ar_video_only.yaml $(AR_TOKENS) | setup
 	$(VW_LANE) fit --config $(CFG)/ar_video_only.yaml $(AR_ARGS)

@@ -4,7 +4,8 @@
 # FSQ code table. Where the config sets ar_ckpt (the smoke tiers), the AR checkpoint gives the
 # generated next frames and codes that the IDM is fine-tuned and scored on, and the IDM waits
 # for it; otherwise (Go's CPU default since session 24, the robot's) it trains beside the AR in
-# `make all`'s lanes (Go: both with LANE_THREADS, VW_AFTER_LDM in the Makefile).
+# `make all`'s lanes, both with LANE_THREADS (session 25: 10.9 min for the two against 17.9
+# one after the other on every thread).
 # Writes $(RUNS)/idm/checkpoints/best.ckpt and $(RUNS)/idm/idm_metrics.json.
 IDM_CKPT := $(RUNS)/idm/checkpoints/best.ckpt
 IDM_LDM_CKPT := $(RUNS)/ldm/checkpoints/best.ckpt
@@ -15,7 +16,7 @@ idm: $(IDM_CKPT) ## train the IDM on the labelled subset (accuracy in runs/<doma
 ALL_TARGETS += idm
 
 $(IDM_CKPT): $(CFG)/idm.yaml $(DATA)/codes/train/manifest.json $(DATA)/codes/val/manifest.json $(IDM_LDM_CKPT) $(IDM_AR_CKPT) | setup
-	$(VW_AFTER_LDM) fit --config $(CFG)/idm.yaml
+	$(VW_LANE) fit --config $(CFG)/idm.yaml
 
 idm-label-curve: $(DATA)/codes/train/manifest.json $(DATA)/codes/val/manifest.json $(IDM_LDM_CKPT) $(IDM_AR_CKPT) | setup ## IDM accuracy vs label fraction (PNG)
 	$(VW) idm label-curve --config $(CFG)/idm.yaml --out $(RUNS)/idm_label_curve

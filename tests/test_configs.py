@@ -168,6 +168,11 @@ def test_make_all_names_gos_idm_before_its_ar(domain, tmp_path):
     assert (goals.index("idm") < goals.index("ar")) == (domain == "go"), goals
     assert goals.index("ar") < goals.index("ar_video_only"), goals
     assert goals[-1 if domain == "go" else -2] == "eval", goals
+    fits = [x for x in dry.stdout.splitlines() if "videoworld fit --config" in x]
+    # tokenizer, LDM, both ARs, IDM, and the robot's oracle
+    assert len(fits) == (5 if domain == "go" else 6), dry.stdout
+    for line in fits:  # in lanes every domain's fits take one thread, the robot's after the LDM too
+        assert line.startswith("OMP_NUM_THREADS=1 "), line
 
 
 @pytest.mark.parametrize("tier, waits", [("default", False), ("smoke", True)])
