@@ -8,6 +8,11 @@ trainer:
   max_steps: 1000
   val_check_interval: 500
   check_val_every_n_epoch: null
+  # the fit's validations read 20 batches (640 frames). Session 26's main job validated on all
+  # 2036 val frames: 99 s at step 500 (one thread, from the gap in its TensorBoard events), and
+  # again at the end. `make tokenizer` then validates best.ckpt on the whole val split
+  # (tokenizer_quality.json).
+  limit_val_batches: 20
   num_sanity_val_steps: 0
   log_every_n_steps: 20
   gradient_clip_val: 1.0

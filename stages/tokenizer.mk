@@ -13,9 +13,10 @@ ALL_TARGETS += tokenizer
 $(TOKENIZER_CKPT): $(CFG)/tokenizer.yaml $(FRAMES) | setup
 	$(VW_LANE) fit --config $(CFG)/tokenizer.yaml
 
-# the quality JSON of the best checkpoint (fit leaves the one of its last validation)
+# the quality JSON of the best checkpoint (fit leaves the one of its last validation), on the whole
+# val split: the fit's validations may read a part of it (limit_val_batches)
 $(TOKENIZER_QUALITY): $(TOKENIZER_CKPT)
-	$(VW_LANE) validate --config $(CFG)/tokenizer.yaml --ckpt_path $<
+	$(VW_LANE) validate --config $(CFG)/tokenizer.yaml --ckpt_path $< --trainer.limit_val_batches 1.0
 	@$(PY) -c "import json; q = json.load(open('$@')); print('tokenizer quality:', q['passes'], q.get('go'))"
 
 $(DATA)/tokens/%/manifest.json: $(TOKENIZER_CKPT) $(FRAMES)

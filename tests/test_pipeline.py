@@ -69,6 +69,24 @@ def test_smoke_chain_writes_every_artifact(smoke_pipeline):
 
 @pytest.mark.slow
 @pytest.mark.gnugo
+def test_tokenizer_quality_covers_the_whole_val_split(smoke_pipeline):
+    """The fit's validations read ``limit_val_batches`` batches only; the quality JSON that
+    ``make tokenizer`` writes after it measures best.ckpt on every val frame."""
+    import yaml
+
+    cfg = yaml.safe_load((ROOT / "configs/smoke/tokenizer.yaml").read_text())
+    limit, data = cfg["trainer"]["limit_val_batches"], cfg["data"]["init_args"]
+    frames = json.loads((smoke_pipeline["data"] / "frames/val/manifest.json").read_text())
+    per_clip = data.get("frames_per_clip") or 1 + frames["H"]  # None: every frame of a clip
+    clips = frames["num_samples"]
+    assert clips > limit * data["batch_size"]  # else the limit would not cut the split
+    quality = json.loads((smoke_pipeline["runs"] / "tokenizer/tokenizer_quality.json").read_text())
+    assert quality["split"] == "val"
+    assert quality["frames"] == clips * per_clip
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
 def test_second_make_all_is_a_noop(smoke_pipeline):
     dry = subprocess.run(
         ["make", "--no-print-directory", "-n", "all", "TIER=smoke"],

@@ -8,6 +8,11 @@ trainer:
   max_steps: 2500
   val_check_interval: 500
   check_val_every_n_epoch: null
+  # the fit's validations read 20 batches (640 frames). Session 27's main job validated on all
+  # 4354 val frames: 178-186 s each at steps 500-2000 (from the gaps in its TensorBoard events),
+  # and a fifth at the end, about half of its 29.4-min fit; val/loss fell at every one. `make
+  # tokenizer` then validates best.ckpt on the whole val split (tokenizer_quality.json).
+  limit_val_batches: 20
   num_sanity_val_steps: 0
   log_every_n_steps: 20
   gradient_clip_val: 1.0
