@@ -3,6 +3,8 @@
 - ``videoworld fit|validate|test|predict --config FILE [--section.key value]`` is LightningCLI in
   subclass mode (``class_path`` / ``init_args`` for model and data), with OmegaConf interpolation
   in YAML (``${oc.env:VW_RUNS,runs}``), ``--print_config``, and an overwritable ``config.yaml``.
+- ``trainer.precision: bf16-mixed`` (the CPU default configs) trains in fp32 on a CPU without
+  native bf16, where bf16 is ~100x slower (:mod:`videoworld.precision`).
 - Every other verb (``videoworld data ...``, ``videoworld eval ...``, ``videoworld gtp``) is a
   subcommand registered in :data:`COMMANDS` as ``"module:function"``; the function takes the rest
   of the command line (``argv``) and owns its own ``--help``. Modules are imported only when their
@@ -40,9 +42,8 @@ def run_lightning(argv: Sequence[str] | None = None) -> None:
     """LightningCLI over any LightningModule / LightningDataModule named in the config."""
     os.environ.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
     import lightning as L
-    from lightning.pytorch.cli import LightningCLI
 
-    LightningCLI(
+    _cli_class()(
         model_class=L.LightningModule,
         datamodule_class=L.LightningDataModule,
         subclass_mode_model=True,
@@ -52,6 +53,23 @@ def run_lightning(argv: Sequence[str] | None = None) -> None:
         save_config_kwargs={"overwrite": True},
         auto_configure_optimizers=False,
     )
+
+
+def _cli_class() -> type:
+    """LightningCLI whose ``trainer.precision`` is resolved for the machine before the trainer is
+    built (:func:`videoworld.precision.resolve_precision`: bf16 on a CPU without native bf16
+    becomes fp32)."""
+    from lightning.pytorch.cli import LightningCLI
+
+    from videoworld.precision import resolve_precision
+
+    class VideoworldCLI(LightningCLI):
+        def before_instantiate_classes(self) -> None:
+            cfg = self.config[self.subcommand] if self.subcommand else self.config
+            trainer = cfg["trainer"]
+            trainer["precision"] = resolve_precision(trainer["precision"], trainer["accelerator"])
+
+    return VideoworldCLI
 
 
 def _usage() -> str:
