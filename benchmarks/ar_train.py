@@ -1,5 +1,5 @@
-"""AR training throughput: tokens/s of a config's model, its share of the measured bf16 matmul
-peak, and the LightningModule's step time against a plain PyTorch loop on the same model and batch.
+"""AR training throughput: tokens/s of a config's model, its share of the measured matmul peak (in
+bf16; in fp32 on a CPU without native bf16, where the fits train in fp32), and the LightningModule's step time against a plain PyTorch loop on the same model and batch.
 
 It also times the step's matrix products alone, at their own shapes (the ceiling: the share of
 peak that a step doing nothing but its GEMMs would reach).
@@ -20,6 +20,15 @@ import lightning as L
 import torch
 
 from benchmarks.ar_common import matmul_peak, module_from_config, random_batch, timeit
+from videoworld.precision import resolve_precision
+
+#: the precision the fits take on this CPU: bf16-mixed, or 32-true where bf16 is emulated
+#: (``videoworld.precision``); set by :func:`main`.
+PRECISION = "bf16-mixed"
+
+
+def _dtype() -> torch.dtype:
+    return torch.bfloat16 if PRECISION.startswith("bf16") else torch.float32
 
 
 def train_flops(module, batch_size: int) -> float:
@@ -40,7 +49,7 @@ def step_gemms(module, batch_size: int) -> list[tuple[int, int, int, int]]:
     """The (batch, m, k, n) of every matrix product of one training step, forward and backward:
     the linears, the output head over each target kind's range, and attention's two products
     over the full t x t scores (on CPU the step runs those inside the fp32 flash kernel; here
-    they are timed as bf16 GEMMs, as the ceiling)."""
+    they are timed as GEMMs in the fits' dtype, as the ceiling)."""
     cfg, t = module.net.cfg, module.layout.seq_len - 1
     m, d, hd = batch_size * t, cfg.d_model, cfg.d_model // cfg.n_heads
     bh = batch_size * cfg.n_heads
@@ -58,9 +67,9 @@ def step_gemms(module, batch_size: int) -> list[tuple[int, int, int, int]]:
 
 
 def gemm_seconds(shapes, repeats: int = 10) -> float:
-    """Median seconds of running all ``shapes`` once each, in bf16."""
+    """Median seconds of running all ``shapes`` once each, in the fits' dtype."""
     mats = [
-        (torch.randn(b, m, k).to(torch.bfloat16), torch.randn(b, k, n).to(torch.bfloat16))
+        (torch.randn(b, m, k).to(_dtype()), torch.randn(b, k, n).to(_dtype()))
         for b, m, k, n in shapes
     ]
 
@@ -75,7 +84,7 @@ def plain_step_fn(module, batch, clip: float):
     opt = torch.optim.AdamW(module.net.parameters(), lr=1e-4, betas=(0.9, 0.98), weight_decay=0.0)
 
     def step():
-        with torch.autocast("cpu", dtype=torch.bfloat16):
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=_dtype() == torch.bfloat16):
             loss, _ = module.loss(batch)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(module.net.parameters(), clip)
@@ -109,7 +118,7 @@ def lightning_step_times(
     total = warmup + steps + 1  # one more start closes the last timed iteration
     trainer = L.Trainer(
         accelerator="cpu",
-        precision="bf16-mixed",
+        precision=PRECISION,
         max_steps=total,
         logger=False,
         enable_checkpointing=False,
@@ -181,9 +190,13 @@ def main() -> None:
         f"params {module.net.num_params() / 1e6:.2f}M (+{(module.net.num_params(True) - module.net.num_params()) / 1e6:.2f}M "
         f"embeddings), vocab {module.vocab.size}, seq {module.layout.seq_len}, batch {bs}, threads {torch.get_num_threads()}"
     )
-    peak = matmul_peak(torch.bfloat16)
-    peak32 = matmul_peak(torch.float32)
-    print(f"matmul peak: bf16 {peak / 1e9:.1f} GFLOP/s, fp32 {peak32 / 1e9:.1f} GFLOP/s")
+    global PRECISION
+    PRECISION = resolve_precision("bf16-mixed", "cpu")
+    kind = "bf16" if _dtype() == torch.bfloat16 else "fp32"
+    peak, peak32 = matmul_peak(_dtype()), matmul_peak(torch.float32)
+    print(
+        f"matmul peak: {kind} {peak / 1e9:.1f} GFLOP/s, fp32 {peak32 / 1e9:.1f} GFLOP/s; fits in {PRECISION}"
+    )
 
     if args.compile:
         t0 = time.perf_counter()
@@ -194,14 +207,14 @@ def main() -> None:
     flops = train_flops(module, bs)
     print(
         f"plain loop: {p_med * 1e3:.1f} ms/step (median of {args.steps}), {tokens / p_med:,.0f} tokens/s, "
-        f"{flops / p_med / 1e9:.1f} GFLOP/s = {100 * flops / p_med / peak:.1f}% of bf16 peak "
+        f"{flops / p_med / 1e9:.1f} GFLOP/s = {100 * flops / p_med / peak:.1f}% of {kind} peak "
         f"(model FLOPs {flops / 1e9:.2f} G/step)"
     )
 
     g_sec = gemm_seconds(step_gemms(module, bs))
     print(
         f"GEMMs alone: {g_sec * 1e3:.1f} ms/step = the ceiling, {100 * flops / g_sec / peak:.1f}% "
-        f"of bf16 peak; the rest of the step (norms, RoPE, softmax, SwiGLU, loss, optimiser) "
+        f"of {kind} peak; the rest of the step (norms, RoPE, softmax, SwiGLU, loss, optimiser) "
         f"{(p_med - g_sec) * 1e3:.1f} ms"
     )
     if args.no_lightning:
