@@ -193,10 +193,15 @@ def main() -> None:
     global PRECISION
     PRECISION = resolve_precision("bf16-mixed", "cpu")
     kind = "bf16" if _dtype() == torch.bfloat16 else "fp32"
-    peak, peak32 = matmul_peak(_dtype()), matmul_peak(torch.float32)
-    print(
-        f"matmul peak: {kind} {peak / 1e9:.1f} GFLOP/s, fp32 {peak32 / 1e9:.1f} GFLOP/s; fits in {PRECISION}"
-    )
+    peak32 = matmul_peak(torch.float32)
+    if kind == "bf16":
+        peak = matmul_peak(torch.bfloat16)
+        print(f"matmul peak: bf16 {peak / 1e9:.1f} GFLOP/s, fp32 {peak32 / 1e9:.1f} GFLOP/s")
+    else:  # bf16 is emulated here (~1 GFLOP/s): timing its peak would take minutes and mean nothing
+        peak = peak32
+        print(
+            f"matmul peak: fp32 {peak32 / 1e9:.1f} GFLOP/s (no native bf16: the fits take 32-true)"
+        )
 
     if args.compile:
         t0 = time.perf_counter()
