@@ -1,5 +1,6 @@
 """AR training throughput: tokens/s of a config's model, its share of the measured matmul peak (in
-bf16; in fp32 on a CPU without native bf16, where the fits train in fp32), and the LightningModule's step time against a plain PyTorch loop on the same model and batch.
+bf16; in fp32 on a CPU without native bf16, where the fits train in fp32), and the
+LightningModule's step time against a plain PyTorch loop on the same model and batch.
 
 It also times the step's matrix products alone, at their own shapes (the ceiling: the share of
 peak that a step doing nothing but its GEMMs would reach).
@@ -23,12 +24,9 @@ from benchmarks.ar_common import matmul_peak, module_from_config, random_batch, 
 from videoworld.precision import resolve_precision
 
 #: the precision the fits take on this CPU: bf16-mixed, or 32-true where bf16 is emulated
-#: (``videoworld.precision``); set by :func:`main`.
-PRECISION = "bf16-mixed"
-
-
-def _dtype() -> torch.dtype:
-    return torch.bfloat16 if PRECISION.startswith("bf16") else torch.float32
+#: (``videoworld.precision``), and its matmul dtype
+PRECISION = resolve_precision("bf16-mixed", "cpu")
+DTYPE = torch.bfloat16 if PRECISION == "bf16-mixed" else torch.float32
 
 
 def train_flops(module, batch_size: int) -> float:
@@ -69,8 +67,7 @@ def step_gemms(module, batch_size: int) -> list[tuple[int, int, int, int]]:
 def gemm_seconds(shapes, repeats: int = 10) -> float:
     """Median seconds of running all ``shapes`` once each, in the fits' dtype."""
     mats = [
-        (torch.randn(b, m, k).to(_dtype()), torch.randn(b, k, n).to(_dtype()))
-        for b, m, k, n in shapes
+        (torch.randn(b, m, k).to(DTYPE), torch.randn(b, k, n).to(DTYPE)) for b, m, k, n in shapes
     ]
 
     def run():
@@ -84,7 +81,7 @@ def plain_step_fn(module, batch, clip: float):
     opt = torch.optim.AdamW(module.net.parameters(), lr=1e-4, betas=(0.9, 0.98), weight_decay=0.0)
 
     def step():
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=_dtype() == torch.bfloat16):
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=DTYPE == torch.bfloat16):
             loss, _ = module.loss(batch)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(module.net.parameters(), clip)
@@ -190,9 +187,7 @@ def main() -> None:
         f"params {module.net.num_params() / 1e6:.2f}M (+{(module.net.num_params(True) - module.net.num_params()) / 1e6:.2f}M "
         f"embeddings), vocab {module.vocab.size}, seq {module.layout.seq_len}, batch {bs}, threads {torch.get_num_threads()}"
     )
-    global PRECISION
-    PRECISION = resolve_precision("bf16-mixed", "cpu")
-    kind = "bf16" if _dtype() == torch.bfloat16 else "fp32"
+    kind = "bf16" if DTYPE == torch.bfloat16 else "fp32"
     peak32 = matmul_peak(torch.float32)
     if kind == "bf16":
         peak = matmul_peak(torch.bfloat16)

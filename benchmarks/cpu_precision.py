@@ -10,25 +10,19 @@ Where bf16 is emulated (AVX2) a bf16 matmul of 512 takes ~0.3 s, so keep the siz
 from __future__ import annotations
 
 import argparse
-import time
 
 import torch
 
+from benchmarks.ar_common import matmul_peak
 from videoworld.precision import cpu_has_native_bf16, resolve_precision
 
+DTYPES = (torch.float32, torch.bfloat16)
 
-def gflops(n: int, dtype: torch.dtype, seconds: float, autocast: bool = False) -> float:
-    """GFLOP/s of an n x n matmul repeated for about ``seconds`` (after one untimed run)."""
-    a, b = torch.randn(n, n), torch.randn(n, n)
-    if not autocast:
-        a, b = a.to(dtype), b.to(dtype)
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=autocast):
-        a @ b
-        reps, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            a @ b
-            reps += 1
-        return 2 * n**3 * reps / (time.perf_counter() - t0) / 1e9
+
+def autocast_gflops(n: int, seconds: float) -> float:
+    """GFLOP/s of an fp32 n x n matmul under CPU bf16 autocast, as ``bf16-mixed`` runs it."""
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        return matmul_peak(torch.float32, sizes=(n,), seconds=seconds) / 1e9
 
 
 def main() -> None:
@@ -44,9 +38,8 @@ def main() -> None:
     )
     print(f"bf16-mixed on the CPU resolves to {resolve_precision('bf16-mixed', 'cpu')!r}")
     for n in args.sizes:
-        f32 = gflops(n, torch.float32, args.seconds)
-        bf16 = gflops(n, torch.bfloat16, args.seconds)
-        auto = gflops(n, torch.float32, args.seconds, autocast=True)
+        f32, bf16 = (matmul_peak(dt, sizes=(n,), seconds=args.seconds) / 1e9 for dt in DTYPES)
+        auto = autocast_gflops(n, args.seconds)
         print(
             f"n={n}: fp32 {f32:.1f} GFLOP/s, bf16 {bf16:.1f}, bf16 autocast {auto:.1f} "
             f"(bf16 / fp32 = {bf16 / f32:.3f})"

@@ -2,10 +2,11 @@
 
 The CPU default configs train in ``bf16-mixed``: on a CPU with native bf16 matmuls (AVX-512 BF16
 or AMX, through oneDNN) autocast is ~1.6x faster than fp32. On a CPU without them (AVX2 only,
-e.g. the AMD EPYC some 2-core machines have) PyTorch emulates bf16 matmuls: measured 1.2 GFLOP/s
-in bf16 against 105-137 in fp32 on such a machine (session 28, ``benchmarks.cpu_precision``), and
-the robot tokenizer's fit took 6.8 s a step in bf16 against 0.71 in fp32. :func:`resolve_precision` keeps the config's precision where it is fast and gives
-``32-true`` on a CPU without native bf16, with one line on stderr that says so.
+e.g. the AMD EPYC some 2-core machines have) PyTorch emulates bf16 matmuls: measured 1.1-1.3 GFLOP/s
+in bf16 against 105-147 in fp32 on such a machine (session 28, ``benchmarks.cpu_precision``), and
+the robot tokenizer's fit took 6.8 s a step in bf16 against 0.71 in fp32.
+:func:`resolve_precision` keeps the config's precision where it is fast and gives ``32-true`` on a
+CPU without native bf16, with one line on stderr that says so.
 
 ``VW_CPU_BF16=1`` keeps bf16 on such a CPU (e.g. to compare); ``VW_CPU_BF16=0`` turns it off on
 every CPU. GPUs are not touched: there the config's precision is used as written.
