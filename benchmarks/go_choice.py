@@ -3,7 +3,7 @@
 Two measurements on the main job's checkpoints (``configs/eval.yaml``'s paths, ``$VW_RUNS``):
 
 ``offline``: for each agent setting (``mover[:branch[:symmetries]]``, e.g. ``idm``, ``idm:0``,
-``reader:0``, ``idm:8:8``)
+``reader:0``, ``idm:8:8``, ``likelihood``)
 the eval's offline metrics (:class:`~videoworld.evaluate.go_metrics.MoveScores`) on the first
 ``--positions`` test positions, and where its illegal first proposals come from: the point is
 occupied (by the opponent's last stone, or another), or it is a ko / suicide, and what the pixel
@@ -66,12 +66,17 @@ def offline(positions: int, agents: list[str], threads: int, data_dir: Path) -> 
         ]
         for spec, agent in built.items():
             start = time.perf_counter()
-            out = agent.propose(frames[:, 0])
+            out = agent.propose(frames[:, 0], boards=boards)
             seconds[spec] += time.perf_counter() - start
             drawn = reader_moves(frames[:, 0], (out["next_frame"].clamp(0, 1) * 255).round().byte())
+            first_legal = out.get("first_legal")  # the likelihood mover's first-try legality
             for i, (board, meta) in enumerate(zip(boards, batch["meta"])):
                 move = class_to_move(int(out["logits"][i].argmax()), board.size)
-                scores[spec].add(board, move, meta["oracle"], played[i])
+                legal = None if first_legal is None else bool(first_legal[i])
+                scores[spec].add(board, move, meta["oracle"], played[i], legal=legal)
+                if legal is False:
+                    causes[spec]["the most likely code is no legal move's"] += 1
+                    continue
                 if move is None or board.is_legal(move):
                     continue
                 cause = "occupied" if board.grid[move] != 0 else "ko or suicide"

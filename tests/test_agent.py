@@ -128,7 +128,7 @@ def test_symmetries_map_each_copys_moves_back_to_the_played_board():
     from videoworld.go.render import get_renderer, read_board
 
     agent = VideoWorldAgent.__new__(VideoWorldAgent)
-    agent.symmetries = 8
+    agent.symmetries, agent.mover = 8, "idm"
     agent._sym_perm = torch.stack([symmetry_classes(k) for k in range(8)])
 
     def right_of_stone(frames, temperature=0.0, top_k=0):

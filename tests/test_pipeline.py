@@ -308,3 +308,57 @@ def test_consistent_generated_target_drops_rows_whose_move_code_differs(smoke_pi
     batch["codes"][:, 0] = (g_codes[:, 0] + 1) % idm.code_table.shape[0]
     with torch.no_grad():
         assert idm.training_step(batch, 0) is None
+
+
+@pytest.mark.slow
+@pytest.mark.gnugo
+def test_likelihood_mover_scores_each_legal_move_by_the_ars_probability_of_its_code(
+    smoke_pipeline,
+):
+    """``mover: likelihood`` on the smoke chain's AR and LDM: a legal move's score is the AR's
+    log P(z^1) at the code the LDM gives the clip (x_t, frame after the move) — the same z^1 as
+    the whole 1+H clip with that frame held (step 1 sees frames 0 and 1 only) — illegal moves
+    score -inf, and ``first_legal`` says whether the AR's top code is a legal move's."""
+    from einops import rearrange, repeat
+
+    from videoworld.ar.generate import first_free_logprobs
+    from videoworld.evaluate.agent import VideoWorldPlayer, move_to_class
+    from videoworld.evaluate.likelihood import after_frames
+    from videoworld.go.board import Board
+
+    runs = smoke_pipeline["runs"]
+    agent = VideoWorldPlayer(
+        ar_ckpt=str(runs / "ar/checkpoints/best.ckpt"),
+        ldm_ckpt=str(runs / "ldm/checkpoints/best.ckpt"),
+        config="configs/smoke/eval.yaml",
+        mover="likelihood",
+    ).agent
+    boards = [Board(9), Board(9)]
+    for move in [(2, 2), (6, 6), (2, 6)]:
+        boards[1].play(move)
+    frames = torch.cat([agent.render(b) for b in boards])
+    out = agent.propose(frames, boards=boards)
+    assert out["logits"].shape == (2, 82) and out["next_frame"].shape == (2, 3, 64, 64)
+    tokens = agent.tokenizer.encode(frames)
+    prefix = agent.ar.layout.prefix(rearrange(tokens.long(), "b h w -> b (h w)"))
+    logp = first_free_logprobs(agent.ar.net, prefix, agent.ar.template)[1]
+    for i, board in enumerate(boards):
+        moves, after = after_frames(board, 64)
+        held = torch.cat(
+            [
+                repeat(frames[i], "c y x -> m 1 c y x", m=len(moves)),
+                repeat(after, "m c y x -> m t c y x", t=agent.ldm.H),
+            ],
+            1,
+        )
+        z1 = agent.ldm.codes(held)[:, 0]
+        assert torch.equal(out["scores"][i]["codes"], z1)
+        legal = torch.tensor([move_to_class(m) for m in moves])
+        torch.testing.assert_close(out["logits"][i, legal], logp[i, z1])
+        illegal = torch.ones(82, dtype=torch.bool)
+        illegal[legal] = False
+        assert torch.isneginf(out["logits"][i, illegal]).all()
+        assert bool(out["first_legal"][i]) == (int(logp[i].argmax()) in set(z1.tolist()))
+    move, stats = agent.choose(boards[1])
+    assert move is None or boards[1].is_legal(move)
+    assert set(stats) >= {"first_try_illegal", "first_try_pass", "retries", "ms"}

@@ -101,6 +101,31 @@ def generate(
 
 
 @torch.inference_mode()
+def first_free_logprobs(
+    model: Transformer,
+    prefix: torch.Tensor,
+    template: Sequence[Slot],
+    words: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor, int]:
+    """The log-probabilities [B, hi - lo] of every id of the first free slot of ``template``
+    after ``prefix`` [B, P] (for Go, the move code z^1), within the slot's range.
+
+    Returns ``forced`` (the ids of the template's forced slots before it), the log-probabilities,
+    and the free slot's index j in ``template``."""
+    free = [j for j, slot in enumerate(template) if slot.forced is None]
+    if not free:
+        raise ValueError("the template has no free slot to branch on")
+    j, b = free[0], prefix.shape[0]
+    slot = template[j]
+    forced = torch.tensor([s.forced for s in template[:j]], dtype=torch.long, device=prefix.device)
+    ctx = torch.cat([prefix, forced.expand(b, -1)], dim=1)
+    logp = torch.log_softmax(
+        model.logits(model(ctx, words=words)[:, -1], slot.lo, slot.hi).float(), -1
+    )
+    return forced, logp, j
+
+
+@torch.inference_mode()
 def branch_first_free(
     model: Transformer,
     prefix: torch.Tensor,
@@ -115,19 +140,15 @@ def branch_first_free(
     the number of template slots ``head`` fills (j + 1): continue with ``template[j + 1:]``
     after ``cat(prefix.repeat_interleave(k, 0), head)``."""
     free = [j for j, slot in enumerate(template) if slot.forced is None]
-    if not free:
-        raise ValueError("the template has no free slot to branch on")
-    j, b = free[0], prefix.shape[0]
-    slot = template[j]
-    if not 1 <= k <= slot.hi - slot.lo:
+    slot = template[free[0]] if free else None
+    if slot is not None and not 1 <= k <= slot.hi - slot.lo:
         raise ValueError(f"branch k must be in 1..{slot.hi - slot.lo} (ids of the slot), got {k}")
-    forced = torch.tensor([s.forced for s in template[:j]], dtype=torch.long, device=prefix.device)
-    ctx = torch.cat([prefix, forced.expand(b, -1)], dim=1)
-    logp = torch.log_softmax(
-        model.logits(model(ctx, words=words)[:, -1], slot.lo, slot.hi).float(), -1
-    )
+    forced, logp, j = first_free_logprobs(model, prefix, template, words)
+    b = prefix.shape[0]
     top = logp.topk(k, dim=-1)
-    head = torch.cat([forced.expand(b * k, -1), (top.indices.reshape(-1, 1) + slot.lo)], dim=1)
+    head = torch.cat(
+        [forced.expand(b * k, -1), (top.indices.reshape(-1, 1) + template[j].lo)], dim=1
+    )
     return head, top.values, j + 1
 
 

@@ -32,6 +32,10 @@ evaluations the same way); it reads no labels. As with ``branch``, the candidate
 illegal first proposal are then the averaged distribution's next most likely moves, not new
 samples (with the IDM; the reader's one-hot votes rank only the moves some copy read). The
 generated frame and codes returned are the unturned copy's.
+
+``mover: likelihood`` ranks every legal move by the AR's probability of its move code z^1, named
+by the frozen LDM from the frame after the move (:mod:`videoworld.evaluate.likelihood`); it needs
+the boards, the LDM and an AR with codes, and takes no symmetries or branches.
 """
 
 from __future__ import annotations
@@ -113,8 +117,13 @@ class VideoWorldAgent:
             )
         self.symmetries = symmetries
         self._sym_perm = torch.stack([symmetry_classes(k) for k in range(symmetries)])
-        if mover not in ("idm", "reader"):
-            raise ValueError(f"mover must be 'idm' or 'reader', got {mover!r}")
+        if mover not in ("idm", "reader", "likelihood"):
+            raise ValueError(f"mover must be 'idm', 'reader' or 'likelihood', got {mover!r}")
+        if mover == "likelihood" and (ldm is None or symmetries > 1 or branch):
+            raise ValueError(
+                "mover 'likelihood' needs the LDM (ldm=load_ldm(ldm_ckpt)) and takes no "
+                f"symmetries or branch (got symmetries {symmetries}, branch {branch})"
+            )
         if mover == "idm" and idm is None:
             raise ValueError("mover 'idm' needs an IDM checkpoint (or use mover: reader)")
         self.ar, self.idm, self.mover = ar.eval(), (idm.eval() if idm is not None else None), mover
@@ -164,13 +173,23 @@ class VideoWorldAgent:
 
     @torch.no_grad()
     def propose(
-        self, frames: torch.Tensor, temperature: float = 0.0, top_k: int = 0
+        self,
+        frames: torch.Tensor,
+        temperature: float = 0.0,
+        top_k: int = 0,
+        boards: list[Board] | None = None,
     ) -> dict[str, torch.Tensor]:
         """Frames uint8 [B, 3, S, S] of Black-to-move boards -> move ``logits`` [B, 82] (or reader
         moves as one-hot), the generated ``next_frame`` and ``codes``, all on the CPU whatever
         the models' device (with ``branch``: the log of the pooled move probabilities, and the
         most likely branch's frame and codes; with ``symmetries``: the log of the move
-        probabilities averaged over the turned copies)."""
+        probabilities averaged over the turned copies; with ``mover: likelihood`` the ``boards``
+        are needed, illegal moves get -inf and ``first_legal`` [B] says whether the AR's most
+        likely code is a legal move's, the first-try legality the engine counts)."""
+        if self.mover == "likelihood":
+            from videoworld.evaluate.likelihood import propose_likelihood
+
+            return propose_likelihood(self, frames, boards, generate=True)
         if self.symmetries == 1:
             return self._propose(frames, temperature, top_k)
         copies, out = self.symmetry_copies(frames, temperature, top_k)
@@ -250,6 +269,12 @@ class VideoWorldAgent:
         """A legal move for the side to move (pass after ``max_retries`` failed candidates)."""
         start = time.perf_counter()
         frame = self.render(board)
+        if self.mover == "likelihood":
+            from videoworld.evaluate.likelihood import choose_likelihood
+
+            move, stats = choose_likelihood(self, board, frame)
+            stats["ms"] = (time.perf_counter() - start) * 1e3
+            return move, stats
         logits = self.propose(frame)["logits"][0]
         first = class_to_move(int(logits.argmax()), board.size)
         stats = {
@@ -341,6 +366,9 @@ class VideoWorldPlayer:
         self.name = name
         ar = load_ar(ar_ckpt, tokenizer_ckpt=tokenizer_ckpt)
         idm = ldm = None
+        if mover == "likelihood":
+            ldm = load_ldm(ldm_ckpt or spec.get("ldm_ckpt"))
+            symmetries, branch = 1, 0  # a config's ensemble settings are the IDM mover's
         if mover == "idm":
             from videoworld.idm.module import load_idm
 

@@ -79,22 +79,28 @@ class MoveScores:
         oracle: dict,
         played: Move | str = "unknown",
         key: str | None = None,
+        legal: bool | None = None,
     ) -> None:
         """``played``: the game's move at this position (``"unknown"`` when it cannot be read);
-        ``key``: the position's name for :func:`paired_difference` (default: its index)."""
-        hit = to_vertex(move).upper() == oracle["best"].upper()
+        ``key``: the position's name for :func:`paired_difference` (default: its index);
+        ``legal``: ``False`` when the first proposal named no legal move at all (the likelihood
+        mover's most likely code is no legal move's), whatever ``move`` is: it then scores as
+        illegal, no best move, value 0; ``None``: ``move``'s own legality."""
+        if legal is None:
+            legal = move is None or board.is_legal(move)
+        hit = legal and to_vertex(move).upper() == oracle["best"].upper()
         self.hits[str(self.n) if key is None else key] = hit
         self.n += 1
-        self.legal += move is None or board.is_legal(move)
+        self.legal += legal
         self.best += hit
         if oracle["best"].upper() != "PASS":
             self.stone_n += 1
             self.stone_best += hit
-        self.value += action_value(move, oracle)
-        self.passes += move is None
+        self.value += action_value(move, oracle) if legal else 0.0
+        self.passes += legal and move is None
         if played != "unknown":
             self.played_n += 1
-            self.played += move == played
+            self.played += legal and move == played
 
     def as_dict(self) -> dict[str, float]:
         n = max(self.n, 1)

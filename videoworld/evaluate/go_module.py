@@ -58,7 +58,10 @@ class GoEvalModule(L.LightningModule):
         idm_ckpt: the IDM; with ``mover: reader`` it is not used.
         ldm_ckpt: the LDM, used only by the video-only agent's IDM (its AR generates no codes:
             the IDM gets the LDM's codes of the current frame and the generated next frame).
-        mover: ``idm`` or ``reader`` (the release's pixel reader).
+        mover: ``idm``, ``reader`` (the release's pixel reader) or ``likelihood`` (every legal
+            move ranked by the AR's probability of its move code z^1, named by the LDM:
+            :mod:`videoworld.evaluate.likelihood`; VideoWorld only, without ``symmetries`` or
+            ``branch``: the video-only agent then keeps the IDM, with the ensemble settings).
         max_retries: candidates tried after an illegal first proposal (then pass): sampled,
             or with ``branch`` the pooled ranking's next moves.
         resample_pass: a proposed pass is resampled like an illegal move (the agent passes only
@@ -142,28 +145,33 @@ class GoEvalModule(L.LightningModule):
             specs["video-only"] = dict(
                 specs["videoworld"], ar_ckpt=str(hp.video_only_ckpt), name="video-only"
             )
+            if hp.mover == "likelihood":  # the video-only AR has no move code to rank
+                specs["video-only"]["mover"] = "idm"
         return specs
 
     def setup(self, stage: str) -> None:
         from videoworld.idm.module import load_idm
 
         hp = self.hparams
-        idm = load_idm(require_ckpt(hp.idm_ckpt, "make idm", "IDM")) if hp.mover == "idm" else None
+        needs_idm = hp.mover in ("idm", "likelihood")
+        idm = load_idm(require_ckpt(hp.idm_ckpt, "make idm", "IDM")) if needs_idm else None
         for name, spec in self.agent_specs().items():
             stage = "ar" if name == "videoworld" else "ar_video_only"
             ar = load_ar(spec["ar_ckpt"], stage, tokenizer_ckpt=spec["tokenizer_ckpt"])
-            ldm = load_ldm(hp.ldm_ckpt) if idm is not None and not ar.layout.with_codes else None
+            mover = spec["mover"]
+            ldm = load_ldm(hp.ldm_ckpt) if mover != "reader" and not ar.layout.with_codes else None
+            ldm = load_ldm(hp.ldm_ckpt) if mover == "likelihood" else ldm
             self.agents[name] = VideoWorldAgent(
                 ar,
-                idm,
-                mover=hp.mover,
+                idm if mover != "reader" else None,
+                mover=mover,
                 max_retries=hp.max_retries,
                 seed=hp.seed,
                 ldm=ldm,
                 resample_pass=hp.resample_pass,
-                branch=hp.branch,
+                branch=0 if mover == "likelihood" else hp.branch,
                 eye_guard=hp.eye_guard,
-                symmetries=hp.symmetries,
+                symmetries=1 if mover == "likelihood" else hp.symmetries,
             )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
@@ -188,14 +196,16 @@ class GoEvalModule(L.LightningModule):
             for b, c in zip(boards, reader_moves(frames[:, 0], frames[:, 1]).tolist())
         ]
         for name, agent in self.agents.items():
-            out = agent.propose(frames[:, 0])
+            out = agent.propose(frames[:, 0], boards=boards)
             moves = [
                 class_to_move(i, b.size) for b, i in zip(boards, out["logits"].argmax(-1).tolist())
             ]
-            for board, meta, move, real, key in zip(
-                boards, batch["meta"], moves, played, batch["__key__"]
+            first_legal = out.get("first_legal")  # the likelihood mover's first-try legality
+            for i, (board, meta, move, real, key) in enumerate(
+                zip(boards, batch["meta"], moves, played, batch["__key__"])
             ):
-                self.scores[name].add(board, move, meta["oracle"], real, key)
+                legal = None if first_legal is None else bool(first_legal[i])
+                self.scores[name].add(board, move, meta["oracle"], real, key, legal=legal)
             if name == "videoworld" and batch_idx == 0:
                 n = self.hparams.strip_size
                 gen = (out["next_frame"][:n].clamp(0, 1) * 255).round().byte()
