@@ -20,6 +20,14 @@ model:
     video_only_ckpt: "${oc.env:VW_RUNS,runs}/go/ar_video_only/checkpoints/best.ckpt"
     idm_ckpt: "${oc.env:VW_RUNS,runs}/go/idm/checkpoints/best.ckpt"
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
+    # mover: idm (the paper's IDM on the generated frame and codes), reader (the release's pixel
+    # reader) or likelihood (session 30: every legal move ranked by the AR's log P(z^1) of its
+    # move code, named by the frozen LDM from the frame after the move; VideoWorld only, no
+    # ensemble). On session 30's main-job checkpoints (`benchmarks/go_choice.py offline --agents
+    # likelihood idm:0:8`, the first 256 test positions) likelihood gave legal 52.7%, Best-Action
+    # 6.3%, Action-Value 8.1%, against 97.3 / 12.1 / 16.9% for the IDM with 8 symmetries; and 0 of
+    # 10 wins against random (`go_choice random`) at max_retries 8 and at 4096 (every legal move
+    # a candidate). The AR's own policy over z^1 is weaker than the IDM's reading of its frames.
     mover: idm
     max_retries: 8
     resample_pass: true   # a proposed pass is resampled like an illegal move

@@ -159,8 +159,9 @@ class GoEvalModule(L.LightningModule):
             stage = "ar" if name == "videoworld" else "ar_video_only"
             ar = load_ar(spec["ar_ckpt"], stage, tokenizer_ckpt=spec["tokenizer_ckpt"])
             mover = spec["mover"]
-            ldm = load_ldm(hp.ldm_ckpt) if mover != "reader" and not ar.layout.with_codes else None
-            ldm = load_ldm(hp.ldm_ckpt) if mover == "likelihood" else ldm
+            # the LDM names the likelihood mover's codes, and the video-only IDM's
+            needs_ldm = mover == "likelihood" or (mover == "idm" and not ar.layout.with_codes)
+            ldm = load_ldm(hp.ldm_ckpt) if needs_ldm else None
             self.agents[name] = VideoWorldAgent(
                 ar,
                 idm if mover != "reader" else None,
