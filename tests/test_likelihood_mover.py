@@ -39,6 +39,10 @@ def test_after_frames_show_each_legal_move_with_its_captures_as_the_agent_sees_i
     assert np.array_equal(frames[k].permute(1, 2, 0).numpy(), expected)
     # the pass shows the board unchanged, in the mover's colours
     assert np.array_equal(frames[-1].permute(1, 2, 0).numpy(), render(as_black(board.grid, "w")))
+    board.play(None)
+    board.play(None)
+    with pytest.raises(ValueError, match="game is over"):
+        likelihood.after_frames(board, 64)
 
 
 def scores_for(board: Board, ranks: dict) -> dict:

@@ -46,6 +46,8 @@ def after_frames(board: Board, image_size: int) -> tuple[list[Move], torch.Tenso
     from videoworld.evaluate.agent import as_black
 
     moves = board.legal_moves(include_pass=True)
+    if not moves:
+        raise ValueError("the game is over (two passes): there is no move to rank")
     grids = []
     for move in moves:
         after = board.copy()
@@ -75,13 +77,12 @@ def move_code_scores(
     prefix = ar.layout.prefix(rearrange(tokens.long(), "b h w -> b (h w)"))
     logp = first_free_logprobs(ar.net, prefix, ar.template)[1].cpu()  # [B, code_vocab]
     size = frames.shape[-1]
-    moves, clips, owner = [], [], []
+    moves, clips = [], []
     for i, board in enumerate(boards):
         legal, after = after_frames(board, size)
         moves.append(legal)
         before = repeat(frames[i].cpu(), "c y x -> m 1 c y x", m=len(legal))
         clips.append(torch.cat([before, after[:, None]], 1))
-        owner += [i] * len(legal)
     clip = torch.cat(clips)
     codes = torch.cat(
         [ldm.codes(clip[s : s + LDM_CHUNK])[:, 0].cpu() for s in range(0, len(clip), LDM_CHUNK)]
