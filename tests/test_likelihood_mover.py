@@ -96,7 +96,9 @@ def test_choose_takes_the_first_legal_stone_in_code_order(
 ):
     board = board_with_capture()
     monkeypatch.setattr(
-        likelihood, "move_code_scores", lambda ar, ldm, frames, boards: [scores_for(board, ranks)]
+        likelihood,
+        "move_code_scores",
+        lambda ar, ldm, frames, boards, tokens=None: [scores_for(board, ranks)],
     )
     frame = torch.zeros(1, 3, 64, 64, dtype=torch.uint8)
     chosen, stats = likelihood.choose_likelihood(Agent(max_retries, resample_pass), board, frame)

@@ -139,11 +139,9 @@ def branch_first_free(
     is row b's i-th most likely id), ``logprob`` [B, k] of those ids within the slot's range, and
     the number of template slots ``head`` fills (j + 1): continue with ``template[j + 1:]``
     after ``cat(prefix.repeat_interleave(k, 0), head)``."""
-    free = [j for j, slot in enumerate(template) if slot.forced is None]
-    slot = template[free[0]] if free else None
-    if slot is not None and not 1 <= k <= slot.hi - slot.lo:
-        raise ValueError(f"branch k must be in 1..{slot.hi - slot.lo} (ids of the slot), got {k}")
     forced, logp, j = first_free_logprobs(model, prefix, template, words)
+    if not 1 <= k <= logp.shape[-1]:
+        raise ValueError(f"branch k must be in 1..{logp.shape[-1]} (ids of the slot), got {k}")
     b = prefix.shape[0]
     top = logp.topk(k, dim=-1)
     head = torch.cat(

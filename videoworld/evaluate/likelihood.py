@@ -59,12 +59,17 @@ def after_frames(board: Board, image_size: int) -> tuple[list[Move], torch.Tenso
 
 @torch.no_grad()
 def move_code_scores(
-    ar: Any, ldm: Any, frames: torch.Tensor, boards: Sequence[Board]
+    ar: Any,
+    ldm: Any,
+    frames: torch.Tensor,
+    boards: Sequence[Board],
+    tokens: torch.Tensor | None = None,
 ) -> list[dict[str, Any]]:
     """For each Black-to-move frame uint8 ``[B, 3, S, S]`` and its board: the legal ``moves``,
     their codes z^1 (``codes`` [M]), ``logprob`` [M] = log P(z^1(m) | x_t), ``rank`` [M] (how
     many code ids the AR finds more likely than the move's) and ``first_legal`` (the AR's most
-    likely code is a legal move's code)."""
+    likely code is a legal move's code). ``tokens``: the frames' tokens, when the caller has
+    them already."""
     if len(boards) != frames.shape[0]:
         raise ValueError(f"{frames.shape[0]} frames but {len(boards)} boards: give one per frame")
     if not ar.layout.with_codes:
@@ -72,8 +77,8 @@ def move_code_scores(
             "mover 'likelihood' reads the AR's move code z^1: this AR generates no codes "
             "(ldm: none); use mover: idm for it"
         )
-    device = ar.device
-    tokens = ar.tokenizer.encode(frames.to(device))
+    if tokens is None:
+        tokens = ar.tokenizer.encode(frames.to(ar.device))
     prefix = ar.layout.prefix(rearrange(tokens.long(), "b h w -> b (h w)"))
     logp = first_free_logprobs(ar.net, prefix, ar.template)[1].cpu()  # [B, code_vocab]
     size = frames.shape[-1]
@@ -122,7 +127,9 @@ def propose_likelihood(
 
     if boards is None:
         raise ValueError("mover 'likelihood' ranks the legal moves: pass the boards too")
-    scores = move_code_scores(agent.ar, agent.ldm, frames, boards)
+    # encoded once for both the scores and the generation (the scores alone encode their own)
+    tokens = agent.tokenizer.encode(frames.to(agent.device)) if generate else None
+    scores = move_code_scores(agent.ar, agent.ldm, frames, boards, tokens)
     logits = torch.full((len(boards), PASS + 1), float("-inf"))
     for i, s in enumerate(scores):
         for move, lp in zip(s["moves"], s["logprob"].tolist()):
@@ -135,7 +142,7 @@ def propose_likelihood(
         "codes": None,
     }
     if generate:
-        gen = agent.ar.generate_move(agent.tokenizer.encode(frames.to(agent.device)))
+        gen = agent.ar.generate_move(tokens)
         out["next_frame"], out["codes"] = gen["next_frame"].cpu(), gen["codes"].cpu()
     return out
 
