@@ -187,6 +187,33 @@ def test_data_module_zips_tokens_and_codes(token_root):
     assert only.hparams.ldm == "none"
 
 
+def test_code_weight_is_the_weighted_mean_of_the_kinds_losses(token_root):
+    """``code_weight`` w: loss = (frame CE sum + w * code CE sum) / (frames + w * codes), with
+    the logged per-kind losses unweighted; w = 1 is the plain mean, and w <= 0 is refused."""
+    dm = ARData(data_dir=token_root / "go", batch_size=4, shuffle_buffer=1)
+    batch = next(iter(dm.loader("val", train=False)))
+    layout = smoke_layout()
+    torch.manual_seed(0)
+    plain = ARModule(model={"d_model": 32, "n_layers": 1, "n_heads": 2}, layout=layout)
+    weighted = ARModule(
+        model={"d_model": 32, "n_layers": 1, "n_heads": 2}, layout=layout, code_weight=8.0
+    )
+    weighted.load_state_dict(plain.state_dict())
+    n_frame, n_code = (len(plain.target_pos[k]) for k in sorted(plain.target_pos))
+    loss1, logs1 = plain.loss(batch)
+    loss8, logs8 = weighted.loss(batch)
+    frame, code = logs1["loss_frame"], logs1["loss_code"]
+    assert n_code == layout.H and n_frame > n_code
+    torch.testing.assert_close(loss1, (n_frame * frame + n_code * code) / (n_frame + n_code))
+    torch.testing.assert_close(
+        loss8, (n_frame * frame + 8 * n_code * code) / (n_frame + 8 * n_code)
+    )
+    torch.testing.assert_close(logs8["loss_code"], code)
+    assert not torch.isclose(loss1, loss8)
+    with pytest.raises(ValueError, match="code_weight must be > 0"):
+        ARModule(layout=layout, code_weight=0.0)
+
+
 @pytest.mark.parametrize("config", AR_CONFIGS, ids=[str(p) for p in AR_CONFIGS])
 def test_every_ar_config_parses_and_builds(config, capsys, monkeypatch, tmp_path):
     monkeypatch.setenv("VW_RUNS", str(tmp_path))

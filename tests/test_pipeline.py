@@ -330,9 +330,11 @@ def test_likelihood_mover_scores_each_legal_move_by_the_ars_probability_of_its_c
     agent = VideoWorldPlayer(
         ar_ckpt=str(runs / "ar/checkpoints/best.ckpt"),
         ldm_ckpt=str(runs / "ldm/checkpoints/best.ckpt"),
-        config="configs/smoke/eval.yaml",
+        config="configs/smoke/eval.yaml",  # branch 2: the IDM mover's, ignored like symmetries
         mover="likelihood",
+        symmetries=4,
     ).agent
+    assert (agent.symmetries, agent.branch) == (1, 0)
     boards = [Board(9), Board(9)]
     for move in [(2, 2), (6, 6), (2, 6)]:
         boards[1].play(move)

@@ -63,6 +63,9 @@ class ARModule(L.LightningModule):
         predict: ``codes+video`` (VideoWorld), ``codes`` or ``video`` (Table A.2).
         ldm: ``codes`` or ``none`` (the video-only transformer baseline; needs ``predict: video``).
         constrained_loss: softmax over the target kind's range only (see the module docstring).
+        code_weight: loss weight of each code target against a frame target's 1 (the loss is
+            the weighted mean). Go's move is named by one code among 64 frame tokens, so at 1
+            the policy is ~1/70 of the loss; the release (and the paper) weighs all alike.
         tokenizer_ckpt: frozen tokenizer checkpoint, used to decode generated frames (image strips,
             ``next_frame``); loaded in ``setup`` or on first use; ``null`` to go without.
         image_every_n_steps: training steps between image strips.
@@ -82,6 +85,7 @@ class ARModule(L.LightningModule):
         predict: str = "codes+video",
         ldm: str = "codes",
         constrained_loss: bool = True,
+        code_weight: float = 1.0,
         tokenizer_ckpt: Path | None = None,
         image_every_n_steps: int = 500,
         num_images: int = 4,
@@ -99,6 +103,8 @@ class ARModule(L.LightningModule):
             raise ValueError(
                 f"ldm: none has no codes, so predict={predict!r} cannot work: set predict: video"
             )
+        if code_weight <= 0:
+            raise ValueError(f"code_weight must be > 0 (1: the plain mean), got {code_weight}")
         if layout.domain not in DOMAINS:
             raise ValueError(f"layout.domain={layout.domain!r} is not known: use one of {DOMAINS}")
         self.cfg, self.optim_cfg = layout, optim
@@ -178,7 +184,8 @@ class ARModule(L.LightningModule):
         return self.layout.build(rearrange(tokens, "b t h w -> b t (h w)"), codes), None
 
     def loss(self, batch: dict) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """Mean next-token cross-entropy over the scored targets, and per-kind loss / accuracy."""
+        """Next-token cross-entropy over the scored targets, each code target weighted
+        ``code_weight`` (weighted mean), and per-kind loss / accuracy (unweighted)."""
         ids, words = self.sequence(batch)
         hidden = self._trunk()(ids[:, :-1], words=words)
         targets = ids[:, 1:]
@@ -193,7 +200,8 @@ class ARModule(L.LightningModule):
             ce = F.cross_entropy(
                 rearrange(logits, "b n v -> (b n) v"), tgt.flatten(), reduction="sum"
             )
-            total, count = total + ce, count + tgt.numel()
+            weight = self.hparams.code_weight if kind == CODE else 1.0
+            total, count = total + weight * ce, count + weight * tgt.numel()
             name = KIND_NAMES[kind]
             logs[f"loss_{name}"] = ce.detach() / tgt.numel()
             right = (logits.argmax(-1) == tgt).float()

@@ -35,7 +35,7 @@ generated frame and codes returned are the unturned copy's.
 
 ``mover: likelihood`` ranks every legal move by the AR's probability of its move code z^1, named
 by the frozen LDM from the frame after the move (:mod:`videoworld.evaluate.likelihood`); it needs
-the boards, the LDM and an AR with codes, and takes no symmetries or branches.
+the boards, the LDM and an AR with codes, and ignores ``symmetries`` and ``branch``.
 """
 
 from __future__ import annotations
@@ -115,15 +115,14 @@ class VideoWorldAgent:
                 f"symmetries must be 1 (off) to {NUM_SYMMETRIES} (all of the board's), got "
                 f"{symmetries}"
             )
-        self.symmetries = symmetries
-        self._sym_perm = torch.stack([symmetry_classes(k) for k in range(symmetries)])
         if mover not in ("idm", "reader", "likelihood"):
             raise ValueError(f"mover must be 'idm', 'reader' or 'likelihood', got {mover!r}")
-        if mover == "likelihood" and (ldm is None or symmetries > 1 or branch):
-            raise ValueError(
-                "mover 'likelihood' needs the LDM (ldm=load_ldm(ldm_ckpt)) and takes no "
-                f"symmetries or branch (got symmetries {symmetries}, branch {branch})"
-            )
+        if mover == "likelihood":  # the ensemble settings are the IDM mover's: ignored here
+            if ldm is None:
+                raise ValueError("mover 'likelihood' needs the LDM: pass ldm=load_ldm(ldm_ckpt)")
+            symmetries, branch = 1, 0
+        self.symmetries = symmetries
+        self._sym_perm = torch.stack([symmetry_classes(k) for k in range(symmetries)])
         if mover == "idm" and idm is None:
             raise ValueError("mover 'idm' needs an IDM checkpoint (or use mover: reader)")
         self.ar, self.idm, self.mover = ar.eval(), (idm.eval() if idm is not None else None), mover
@@ -368,7 +367,6 @@ class VideoWorldPlayer:
         idm = ldm = None
         if mover == "likelihood":
             ldm = load_ldm(ldm_ckpt or spec.get("ldm_ckpt"))
-            symmetries, branch = 1, 0  # a config's ensemble settings are the IDM mover's
         if mover == "idm":
             from videoworld.idm.module import load_idm
 

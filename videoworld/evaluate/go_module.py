@@ -56,8 +56,9 @@ class GoEvalModule(L.LightningModule):
             its hparams, as it was at fit time).
         video_only_ckpt: the video-only baseline (``ldm: none``); ``None`` leaves it out.
         idm_ckpt: the IDM; with ``mover: reader`` it is not used.
-        ldm_ckpt: the LDM, used only by the video-only agent's IDM (its AR generates no codes:
-            the IDM gets the LDM's codes of the current frame and the generated next frame).
+        ldm_ckpt: the LDM, used by the video-only agent's IDM (its AR generates no codes: the
+            IDM gets the LDM's codes of the current frame and the generated next frame) and by
+            the likelihood mover (it names each legal move's code).
         mover: ``idm``, ``reader`` (the release's pixel reader) or ``likelihood`` (every legal
             move ranked by the AR's probability of its move code z^1, named by the LDM:
             :mod:`videoworld.evaluate.likelihood`; VideoWorld only, without ``symmetries`` or
@@ -170,9 +171,9 @@ class GoEvalModule(L.LightningModule):
                 seed=hp.seed,
                 ldm=ldm,
                 resample_pass=hp.resample_pass,
-                branch=0 if mover == "likelihood" else hp.branch,
+                branch=hp.branch,
                 eye_guard=hp.eye_guard,
-                symmetries=1 if mover == "likelihood" else hp.symmetries,
+                symmetries=hp.symmetries,
             )
             self.scores[name] = MoveScores()
         self.scores["random"] = MoveScores()
