@@ -34,6 +34,10 @@ model:
     predict: codes+video
     ldm: codes
     constrained_loss: true
+    # code_weight: the code targets' loss weight (1: the plain mean over all 69 targets). 8 gave
+    # the codes 16.2% teacher-forced (13.1% at 1) but the frames 89.9% (91.4%), and the agent
+    # Best-Action 10.6% (12.1%) with 69% passes (45%) on 256 test positions (session 31)
+    code_weight: 1.0
     compile: true  # torch.compile of the training loss (session 20: the main job's critical path)
     tokenizer_ckpt: "${oc.env:VW_RUNS,runs}/go/tokenizer/checkpoints/best.ckpt"
     image_every_n_steps: 500

@@ -64,8 +64,9 @@ class ARModule(L.LightningModule):
         ldm: ``codes`` or ``none`` (the video-only transformer baseline; needs ``predict: video``).
         constrained_loss: softmax over the target kind's range only (see the module docstring).
         code_weight: loss weight of each code target against a frame target's 1 (the loss is
-            the weighted mean). Go's move is named by one code among 64 frame tokens, so at 1
-            the policy is ~1/70 of the loss; the release (and the paper) weighs all alike.
+            the weighted mean). 1 weighs every target alike, as plain next-token prediction
+            does; Go's move is then one code target among 69 (session 31 measured 8: the codes
+            gain, the frames and the agent's moves lose; docs/BENCHMARKS.md, "Go main job").
         tokenizer_ckpt: frozen tokenizer checkpoint, used to decode generated frames (image strips,
             ``next_frame``); loaded in ``setup`` or on first use; ``null`` to go without.
         image_every_n_steps: training steps between image strips.
