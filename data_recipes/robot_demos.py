@@ -17,7 +17,11 @@ tasks from video. We cannot download CALVIN, so this recipe records our scripted
 
 Shard ``i`` of a split holds episodes ``i*E .. i*E+E-1`` (E = --episodes-per-shard); workers write
 shards with ``write_shard`` and the main process records them, so a killed run resumes where it
-stopped. Episode ``e`` does task ``tasks[e % len(tasks)]`` (val ids start at 500000).
+stopped. Each shard starts from a fresh simulation (:func:`fresh_env`): PyBullet's
+``restoreState`` does not undo everything an earlier episode left (its contact history), and
+which shards a worker ran before depends on the pool's scheduling, so with one simulation per
+worker two runs differed in a few episodes (session 31: 5 of 1152, by 1e-7 in the states or 1
+level in 3 pixels). Now a shard's bytes depend only on its episodes. Episode ``e`` does task ``tasks[e % len(tasks)]`` (val ids start at 500000).
 Usage::
 
     python -m data_recipes.robot_demos --out data/robot --train-episodes 1152 --val-episodes 48
@@ -124,6 +128,12 @@ def _env(cfg: RobotDemosConfig):
     return _ENV[key]
 
 
+def fresh_env() -> None:
+    """Close this process's cached simulations: the next episode builds a new one."""
+    while _ENV:
+        _ENV.popitem()[1].close()
+
+
 def record_episode(cfg: RobotDemosConfig, episode: int, split: str) -> dict:
     """Roll out the expert for ``episode`` and return its frames, actions and states."""
     from videoworld.envs.expert import run_expert_episode
@@ -183,6 +193,7 @@ def write_unit(job: tuple[RobotDemosConfig, str, int, list[int]]) -> dict:
 
     cfg, split, index, episodes = job
     t0 = time.time()
+    fresh_env()  # the shard's episodes then depend on nothing this worker ran before
     eps = [record_episode(cfg, e, split) for e in episodes]
     frames = sum(e["num_steps"] + 1 for e in eps)
     kept = [e for e in eps if e["success"] or cfg.keep_failures]

@@ -81,3 +81,33 @@ def test_recipe_cli_help(capsys):
         main(["--help"])
     out = capsys.readouterr().out
     assert e.value.code == 0 and "--frame-stride" in out and "--motion" in out
+
+
+def test_a_shard_does_not_depend_on_what_its_worker_ran_before(tmp_path):
+    """The pool hands shards to whichever worker is free, so a shard must come out the same
+    whatever its worker recorded before. PyBullet's restoreState does not undo all an earlier
+    episode left, so each shard gets a new simulation (the old one closed), and shard 1 alone
+    equals shard 1 after shard 0 in the same process. (Two full default-tier runs with one
+    simulation per worker differed in 5 of 1152 episodes; this small run did not show it.)"""
+    from data_recipes.robot_demos import _ENV, fresh_env, write_unit
+
+    def members(root, index):
+        with tarfile.open(list_shards(root / "episodes" / "train")[index]) as tar:
+            return {m.name: tar.extractfile(m).read() for m in tar.getmembers()}
+
+    def config(out):
+        return RobotDemosConfig(
+            out=str(out), train_episodes=2, episodes_per_shard=1, image_size=16, H=2,
+            clip_every=4, workers=1, tasks=("push_red_block_left", "push_blue_block_right"),
+        )  # fmt: skip
+
+    fresh_env()
+    write_unit((config(tmp_path / "alone"), "train", 1, [1]))
+    write_unit((config(tmp_path / "after"), "train", 0, [0]))
+    (before,) = _ENV.values()
+    write_unit((config(tmp_path / "after"), "train", 1, [1]))
+    (used,) = _ENV.values()
+    assert used is not before and before.scene is None  # closed, not restored
+    alone, after = members(tmp_path / "alone", 0), members(tmp_path / "after", 1)
+    assert sorted(alone) == sorted(after) and any(n.endswith("actions.npy") for n in alone)
+    assert all(alone[n] == after[n] for n in alone), [n for n in alone if alone[n] != after[n]]
