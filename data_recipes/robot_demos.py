@@ -17,11 +17,10 @@ tasks from video. We cannot download CALVIN, so this recipe records our scripted
 
 Shard ``i`` of a split holds episodes ``i*E .. i*E+E-1`` (E = --episodes-per-shard); workers write
 shards with ``write_shard`` and the main process records them, so a killed run resumes where it
-stopped. Each shard starts from a fresh simulation (:func:`fresh_env`): PyBullet's
-``restoreState`` does not undo everything an earlier episode left (its contact history), and
-which shards a worker ran before depends on the pool's scheduling, so with one simulation per
-worker two runs differed in a few episodes (session 31: 5 of 1152, by 1e-7 in the states or 1
-level in 3 pixels). Now a shard's bytes depend only on its episodes. Episode ``e`` does task ``tasks[e % len(tasks)]`` (val ids start at 500000).
+stopped. Each shard starts from a new simulation (:func:`fresh_env`): PyBullet's
+``restoreState`` does not undo all an earlier episode left, and which shards a worker ran
+before depends on the pool's scheduling, so a shard's bytes now depend only on its episodes.
+Episode ``e`` does task ``tasks[e % len(tasks)]`` (val ids start at 500000).
 Usage::
 
     python -m data_recipes.robot_demos --out data/robot --train-episodes 1152 --val-episodes 48
