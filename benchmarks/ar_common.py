@@ -13,11 +13,16 @@ from videoworld.ar.module import ARModule
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def module_from_config(config: str, **overrides) -> tuple[ARModule, dict]:
-    """The ARModule of ``config`` (no tokenizer) and its data init args."""
+def module_from_config(
+    config: str, model_overrides: dict | None = None, **overrides
+) -> tuple[ARModule, dict]:
+    """The ARModule of ``config`` (no tokenizer) and its data init args; ``model_overrides``
+    replace fields of its ``model`` (the decoder's sizes and switches), ``overrides`` init args."""
     cfg = OmegaConf.load(ROOT / config)
     args = OmegaConf.to_container(cfg.model.init_args, resolve=False)
     args.update(tokenizer_ckpt=None, **overrides)
+    if model_overrides:
+        args["model"] = {**args.get("model", {}), **model_overrides}
     data = OmegaConf.to_container(cfg.data.init_args, resolve=False)
     return ARModule(**args), data
 

@@ -173,19 +173,27 @@ def main() -> None:
         action="store_true",
         help="torch.compile the loss's transformer (model.compile)",
     )
+    parser.add_argument(
+        "--cpu-attention",
+        choices=("fp32", "bf16"),
+        default=None,
+        help="override the model's cpu_attention (default: the config's)",
+    )
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
 
     torch.manual_seed(0)
-    module, data = module_from_config(args.config, compile=args.compile)
+    model = {"cpu_attention": args.cpu_attention} if args.cpu_attention else None
+    module, data = module_from_config(args.config, model, compile=args.compile)
     bs = args.batch_size or int(data.get("batch_size", 32))
     batch = random_batch(module, bs)
     tokens = bs * (module.layout.seq_len - 1)
     print(
         f"config {args.config}: d={module.net.cfg.d_model} L={module.net.cfg.n_layers} "
         f"params {module.net.num_params() / 1e6:.2f}M (+{(module.net.num_params(True) - module.net.num_params()) / 1e6:.2f}M "
-        f"embeddings), vocab {module.vocab.size}, seq {module.layout.seq_len}, batch {bs}, threads {torch.get_num_threads()}"
+        f"embeddings), vocab {module.vocab.size}, seq {module.layout.seq_len}, batch {bs}, threads {torch.get_num_threads()}, "
+        f"cpu_attention {module.net.cfg.cpu_attention}"
     )
     kind = "bf16" if DTYPE == torch.bfloat16 else "fp32"
     peak32 = matmul_peak(torch.float32)

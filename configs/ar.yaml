@@ -28,6 +28,9 @@ trainer:
 model:
   class_path: videoworld.ar.module.ARModule
   init_args:
+    # cpu_attention (model, default fp32): bf16 makes the compiled step 1.4x faster (45% of the
+    # bf16 peak against 32%), but over 3 seeds the agent's legal rate fell 0.1-4.0 points
+    # (docs/BENCHMARKS.md, "AR transformer", session 32), so it stays fp32
     model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 160}
     layout: {domain: go, frame_vocab: 240, code_vocab: 4096, H: 5, grid: [8, 8]}
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}

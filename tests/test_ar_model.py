@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+import torch.nn.functional as F
 
 import videoworld.ar.generate as generate_module
 from videoworld.ar.config import LayoutConfig, OptimConfig
@@ -53,6 +54,41 @@ def test_causal_mask_later_tokens_do_not_change_earlier_logits():
         a, b = net.logits(net(ids)), net.logits(net(changed))
     torch.testing.assert_close(a[:, :12], b[:, :12])
     assert not torch.allclose(a[:, 12:], b[:, 12:])
+
+
+def test_cpu_bf16_attention_is_causal_and_matches_the_fp32_kernel():
+    """``cpu_attention: bf16`` (explicit matmuls under bf16 autocast) against the default fp32
+    flash kernel on the same weights: causal, and equal up to bf16 rounding, gradients too."""
+    torch.manual_seed(0)
+    nets = {
+        mode: Transformer(
+            TransformerConfig(
+                d_model=32, n_layers=2, n_heads=2, max_seq_len=64, cpu_attention=mode
+            ),
+            60,
+        )
+        for mode in ("fp32", "bf16")
+    }
+    nets["bf16"].load_state_dict(nets["fp32"].state_dict())
+    ids = torch.randint(0, 60, (3, 30))
+    out, grads = {}, {}
+    for mode, net in nets.items():
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            logits = net.logits(net(ids)).float()
+        logits.square().mean().backward()
+        out[mode], grads[mode] = logits.detach(), net.blocks[0].attn.qkv.weight.grad
+    assert not torch.equal(out["bf16"], out["fp32"])  # another kernel ran: bf16 rounding differs
+    torch.testing.assert_close(out["bf16"], out["fp32"], atol=0.05, rtol=0.05)
+    cos = F.cosine_similarity(grads["bf16"].flatten(), grads["fp32"].flatten(), dim=0)
+    assert cos > 0.99, cos
+    changed = ids.clone()
+    changed[:, 20:] = (changed[:, 20:] + 1) % 60
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        a, b = (nets["bf16"].logits(nets["bf16"](x)) for x in (ids, changed))
+    assert torch.equal(a[:, :20], b[:, :20])
+    assert not torch.equal(a[:, 20:], b[:, 20:])
+    with pytest.raises(ValueError, match="cpu_attention='fp16' is not known"):
+        Transformer(TransformerConfig(d_model=32, n_heads=2, cpu_attention="fp16"), 60)
 
 
 def test_kv_cache_logits_equal_full_recompute():

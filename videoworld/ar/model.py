@@ -12,6 +12,7 @@ No Lightning here: :mod:`videoworld.ar.module` adds the losses, optimiser and lo
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -43,6 +44,12 @@ class TransformerConfig:
     """longest sequence (RoPE table and KV-cache size)"""
     dropout: float = 0.0
     """dropout on attention and MLP outputs (training only)"""
+    cpu_attention: str = "fp32"
+    """attention on the CPU under bf16 autocast: ``fp32``, the fused flash kernel in float32 (in
+    bf16 that kernel is ~2x slower); ``bf16``, explicit causal matmuls and a softmax in bf16, ~2x
+    faster than the fp32 kernel at the CPU default's shapes (docs/BENCHMARKS.md, "AR
+    transformer", session 32). Without autocast (fp32 weights, inference), with a KV cache and
+    on GPUs both run the fused kernel in the activations' dtype."""
 
     @property
     def hidden(self) -> int:
@@ -108,11 +115,19 @@ class KVCache:
         return self.k[layer][:, :, :end], self.v[layer][:, :, :end]
 
 
+CPU_ATTENTION = ("fp32", "bf16")
+
+
 class Attention(nn.Module):
     def __init__(self, cfg: TransformerConfig) -> None:
         super().__init__()
         if cfg.d_model % cfg.n_heads:
             raise ValueError(f"d_model {cfg.d_model} does not divide into n_heads {cfg.n_heads}")
+        if cfg.cpu_attention not in CPU_ATTENTION:
+            raise ValueError(
+                f"cpu_attention={cfg.cpu_attention!r} is not known: use one of {CPU_ATTENTION}"
+            )
+        self.cpu_bf16 = cfg.cpu_attention == "bf16"
         self.heads = cfg.n_heads
         self.qkv = nn.Linear(cfg.d_model, 3 * cfg.d_model, bias=False)
         self.out = nn.Linear(cfg.d_model, cfg.d_model, bias=False)
@@ -120,21 +135,31 @@ class Attention(nn.Module):
 
     def forward(self, x, rot, cache: KVCache | None, layer: int, max_len: int):
         qkv = rearrange(self.qkv(x), "b t (three h d) -> three b h t d", three=3, h=self.heads)
-        q, k = apply_rope(qkv[:2], rot).unbind(0)  # float32: RoPE and attention run in fp32
-        v = qkv[2].to(q.dtype) if x.device.type == "cpu" else qkv[2]
-        if x.device.type != "cpu":
-            q, k = q.to(v.dtype), k.to(v.dtype)
+        q, k = apply_rope(qkv[:2], rot).unbind(0)  # RoPE runs in float32
+        v, cpu = qkv[2], x.device.type == "cpu"
         t, pos = x.shape[1], cache.pos if cache is not None else 0
-        if cache is not None:
-            k, v = cache.update(layer, k, v, max_len)
         p = self.dropout if self.training else 0.0
-        if x.device.type == "cpu":  # the CPU flash kernel is ~5x slower in bf16 than in fp32
-            with torch.autocast("cpu", enabled=False):
-                y = self._attend(q, k, v, pos, t, p)
+        if cpu and self.cpu_bf16 and v.dtype == torch.bfloat16 and cache is None:
+            y = self._attend_matmul(q.to(v.dtype), k.to(v.dtype), v, p)
         else:
-            y = self._attend(q, k, v, pos, t, p)
+            # the CPU flash kernel is ~2x slower in bf16 than in fp32: there it runs in fp32
+            dtype = q.dtype if cpu else v.dtype
+            q, k, v = q.to(dtype), k.to(dtype), v.to(dtype)
+            if cache is not None:
+                k, v = cache.update(layer, k, v, max_len)
+            with torch.autocast("cpu", enabled=False) if cpu else contextlib.nullcontext():
+                y = self._attend(q, k, v, pos, t, p)
         y = self.out(rearrange(y, "b h t d -> b t (h d)"))
         return F.dropout(y, p, True) if p else y
+
+    @staticmethod
+    def _attend_matmul(q, k, v, p: float) -> torch.Tensor:
+        """Causal attention over a whole sequence as two matmuls and a softmax in q's dtype."""
+        t = q.shape[-2]
+        scores = (q @ k.transpose(-1, -2)) * q.shape[-1] ** -0.5
+        causal = torch.ones(t, t, dtype=torch.bool, device=q.device).tril()
+        att = torch.softmax(scores.masked_fill(~causal, float("-inf")), dim=-1)
+        return F.dropout(att, p, True) @ v if p else att @ v
 
     @staticmethod
     def _attend(q, k, v, pos: int, t: int, p: float) -> torch.Tensor:
