@@ -41,6 +41,14 @@ model:
     tokenizer_ckpt: null
     generated_fraction: 0.5
     generated_target: consistent
+    # still_fraction (session 32): this share of each batch shows no change (x_{t+1} := x_t) and
+    # is labelled a pass, the clip's codes kept, so that a generated frame without a new stone
+    # reads as a pass whatever its codes name. Main job's AR, 721 test positions, 8 symmetries
+    # (`benchmarks/go_choice.py offline --positions 721 --agents idm:0:8`): legal 98.3 -> 100%
+    # at 0.25 and at 0.05, but Best-Action 11.2 -> 9.0 / 9.2%, Action-Value 16.9 -> 12.5% and
+    # passes 46.5 -> 73%: where the AR draws no stone its codes still name the right move
+    # often enough to count. So it is off.
+    still_fraction: 0.0
     fsq_levels: [4, 4, 4, 4, 4, 4]  # fallback only: the LDM checkpoint's levels win
     board_size: 9
     stack_current: true      # x_t stacked before x_{t+1}: 6 input channels

@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
 from videoworld.idm.data import action_label, move_label
+from videoworld.idm.generated import still_rows
 from videoworld.idm.model import InverseDynamicsModel, ResNet18Trunk, fsq_code_table
 from videoworld.idm.module import IDMModule
 from videoworld.idm.reader import UNREADABLE, move_from_grids
@@ -142,6 +144,32 @@ def test_generated_inputs_fail_clearly(tmp_path):
         IDMModule(generated_target="true", hidden=32)
     with pytest.raises(ValueError, match="use 'label' for the robot"):
         IDMModule(domain="robot", generated_target="consistent", hidden=32)
+
+
+def test_still_rows_teach_an_unchanged_frame_to_read_as_a_pass():
+    """``still_fraction``: the last rows of a training batch get x_{t+1} := x_t and the pass
+    label, codes kept; the batch given is left as it was, and the training loss is the loss on
+    the changed batch."""
+    g = torch.Generator().manual_seed(0)
+    frames = torch.randint(0, 256, (4, 2, 3, 32, 32), dtype=torch.uint8, generator=g)
+    codes = torch.randint(0, 64000, (4, 5), generator=g)
+    batch = {"frames": frames.clone(), "move": torch.tensor([3, 5, 7, 9]), "codes": codes}
+    still = still_rows(batch, 2, 81)
+    assert torch.equal(still["frames"][2:, 1], frames[2:, 0])
+    assert torch.equal(still["frames"][:2], frames[:2])
+    assert torch.equal(still["frames"][:, 0], frames[:, 0])
+    assert still["move"].tolist() == [3, 5, 81, 81]
+    assert torch.equal(still["codes"], codes)
+    assert torch.equal(batch["frames"], frames) and batch["move"].tolist() == [3, 5, 7, 9]
+    torch.manual_seed(0)
+    idm = IDMModule(domain="go", input_size=32, hidden=32, still_fraction=0.5)
+    loss = idm.training_step(batch, 0)
+    torch.testing.assert_close(loss, F.cross_entropy(idm._outputs(still), still["move"]))
+    assert not torch.allclose(loss, F.cross_entropy(idm._outputs(batch), batch["move"]))
+    with pytest.raises(ValueError, match="still_fraction=1.5 must be in"):
+        IDMModule(still_fraction=1.5, hidden=32)
+    with pytest.raises(ValueError, match="for the Go IDM"):
+        IDMModule(domain="robot", still_fraction=0.25, hidden=32)
 
 
 def test_init_ckpt_starts_the_fit_from_a_pre_training(tmp_path):

@@ -42,6 +42,37 @@ def generated_inputs(hparams: Any, data_dir: str | Path | None):
     return RobotGeneratedInputs(hparams.ar_ckpt, data_dir, hparams.tokenizer_ckpt)
 
 
+def check_input_options(
+    domain: str,
+    proprio: bool,
+    generated_target: str,
+    generated_fraction: float,
+    still_fraction: float,
+) -> None:
+    """The IDM's input options against each other and the domain (a ValueError naming the fix)."""
+    if proprio and domain != "robot":
+        raise ValueError("proprio (the robot state as an input) is for the robot IDM")
+    if generated_target not in ("label", "consistent"):
+        raise ValueError(
+            f"generated_target must be 'label' or 'consistent', got {generated_target!r}"
+        )
+    if generated_target == "consistent" and domain != "go":
+        raise ValueError(
+            "generated_target 'consistent' compares the AR's move code with the clip's: it is "
+            "for the Go IDM; use 'label' for the robot"
+        )
+    for name, frac in (
+        ("generated_fraction", generated_fraction),
+        ("still_fraction", still_fraction),
+    ):
+        if not 0.0 <= frac <= 1.0:
+            raise ValueError(f"{name}={frac} must be in [0, 1]")
+    if still_fraction and domain != "go":
+        raise ValueError(
+            "still_fraction labels unchanged frames a pass: it is for the Go IDM (robot: 0)"
+        )
+
+
 def consistent_rows(generated: GeneratedInputs, batch: dict[str, Any], k: int) -> Tensor:
     """Rows of a Go IDM batch to keep [B] with ``generated_target: consistent``: the true rows,
     and the first ``k`` (generated) rows where the AR's move code z^1 is the true clip's (the
@@ -53,6 +84,18 @@ def consistent_rows(generated: GeneratedInputs, batch: dict[str, Any], k: int) -
     keep = torch.ones(batch["codes"].shape[0], dtype=torch.bool, device=batch["codes"].device)
     keep[:k] = g_codes[:, 0].to(keep.device) == batch["codes"][:k, 0]
     return keep
+
+
+def still_rows(batch: dict[str, Any], n: int, pass_class: int) -> dict[str, Any]:
+    """A Go IDM batch whose last ``n`` rows show no change (x_{t+1} := x_t) and are labelled a
+    pass, their codes kept: a frame without the move its codes name reads as no move. The AR
+    draws such frames (no new stone, codes of a move); the true clips never show one."""
+    if n <= 0:
+        return batch
+    frames, move = batch["frames"].clone(), batch["move"].clone()
+    frames[-n:, 1] = frames[-n:, 0]
+    move[-n:] = pass_class
+    return {**batch, "frames": frames, "move": move}
 
 
 def select_rows(batch: dict[str, Any], keep: Tensor) -> dict[str, Any]:

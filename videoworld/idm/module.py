@@ -39,9 +39,11 @@ from videoworld.idm.checkpoints import init_state, ldm_code_table
 from videoworld.idm.generated import (
     GeneratedInputs,
     RobotGeneratedInputs,
+    check_input_options,
     consistent_rows,
     generated_inputs,
     select_rows,
+    still_rows,
 )
 from videoworld.idm.metrics import CONTINUOUS_NAMES, GRIPPER, Sums, go_summary, robot_summary
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
@@ -64,6 +66,8 @@ class IDMModule(L.LightningModule):
     (:func:`videoworld.idm.generated.consistent_rows`).
     ``init_ckpt``: an IDM checkpoint whose weights this fit starts from (e.g. a pre-training on
     true next frames, fine-tuned here with the AR's generated inputs); the optimiser starts afresh.
+    ``still_fraction`` (Go): the share of each training batch shown with x_{t+1} := x_t and
+    labelled a pass, codes kept (:func:`videoworld.idm.generated.still_rows`; 0 = off).
     """
 
     def __init__(
@@ -87,21 +91,10 @@ class IDMModule(L.LightningModule):
         tokenizer_ckpt: Path | None = None,
         init_ckpt: Path | None = None,
         generated_target: Literal["label", "consistent"] = "label",
+        still_fraction: float = 0.0,
     ) -> None:
         super().__init__()
-        if proprio and domain != "robot":
-            raise ValueError("proprio (the robot state as an input) is for the robot IDM")
-        if generated_target not in ("label", "consistent"):
-            raise ValueError(
-                f"generated_target must be 'label' or 'consistent', got {generated_target!r}"
-            )
-        if generated_target == "consistent" and domain != "go":
-            raise ValueError(
-                "generated_target 'consistent' compares the AR's move code with the clip's: it is "
-                "for the Go IDM; use 'label' for the robot"
-            )
-        if not 0.0 <= generated_fraction <= 1.0:
-            raise ValueError(f"generated_fraction={generated_fraction} must be in [0, 1]")
+        check_input_options(domain, proprio, generated_target, generated_fraction, still_fraction)
         self.save_hyperparameters()
         # a str, not a Path, so that checkpoints load with torch.load(weights_only=True)
         for name in ("ldm_ckpt", "ar_ckpt", "tokenizer_ckpt", "init_ckpt"):
@@ -282,6 +275,8 @@ class IDMModule(L.LightningModule):
             if not keep.any():  # generated rows only, none consistent: nothing to learn from
                 return None  # Lightning skips the step
             batch, k = select_rows(batch, keep), int(keep[:k].sum())
+        still = round(self.hparams.still_fraction * batch["frames"].shape[0])
+        batch = still_rows(batch, min(still, batch["frames"].shape[0] - k), self.out_dim - 1)
         loss = self._loss(self._outputs(batch, k), batch)
         self.log("train/loss", loss, prog_bar=True, batch_size=batch["frames"].shape[0])
         value = loss.item()
