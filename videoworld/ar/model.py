@@ -142,7 +142,7 @@ class Attention(nn.Module):
         if cpu and self.cpu_bf16 and v.dtype == torch.bfloat16 and cache is None:
             y = self._attend_matmul(q.to(v.dtype), k.to(v.dtype), v, p)
         else:
-            # the CPU flash kernel is ~2x slower in bf16 than in fp32: there it runs in fp32
+            # on the CPU in fp32 (the CPU flash kernel is ~2x slower in bf16), elsewhere as is
             dtype = q.dtype if cpu else v.dtype
             q, k, v = q.to(dtype), k.to(dtype), v.to(dtype)
             if cache is not None:
