@@ -274,14 +274,44 @@ def test_blind_envs_roll_the_frame_free_agents_out_alike(tmp_path):
     for name in ("expert", "random"):
         module._save_video = lambda *args: None  # the filmed twin's mp4 is not under test here
         filmed, blind = module.rollout(name, [job, job])  # the group's first rollout is filmed
-        assert module.envs[False][0].unwrapped.cameras == ("static",)
-        assert module.envs[True][1].unwrapped.cameras == ()
+        assert module.envs[0].unwrapped.cameras == ("static",)
+        assert module.envs[1].unwrapped.cameras == ()
         assert (filmed["success"], filmed["steps"]) == (blind["success"], blind["steps"])
         np.testing.assert_allclose(
-            module.envs[False][0].unwrapped.scene.scene_obs(),
-            module.envs[True][1].unwrapped.scene.scene_obs(),
+            module.envs[0].unwrapped.scene.scene_obs(), module.envs[1].unwrapped.scene.scene_obs()
         )
     assert filmed["steps"] == 40  # random never opens the drawer in 40 steps: both ran out
+
+
+def test_every_rollout_starts_from_new_simulations(tmp_path):
+    """A pooled env reset with ``restoreState`` keeps traces of its earlier episodes (bullet3
+    #2982): in session 34 an oracle rollout that fails on a new env succeeded after Push and
+    Open/Close rollouts had run in its env. So each rollout builds its envs anew and closes the
+    last rollout's: a job ends alike alone and after other jobs, in the same final state."""
+    import numpy as np
+
+    from videoworld.evaluate.robot_module import RobotEvalModule
+
+    module = RobotEvalModule(
+        agents=["expert"], tokenizer_ckpt=None, max_steps=90, image_size=32, videos_per_group=0,
+        report=tmp_path / "report.md",
+    )  # fmt: skip
+    module.setup("test")
+    job = {"task": "push_blue_block_left", "group": "push", "seed": 100_000_011}
+    other = {"task": "close_drawer", "group": "open_close", "seed": 100_000_012}
+    job["instruction_split"] = other["instruction_split"] = "train"
+    (alone,) = module.rollout("expert", [job])
+    first = module.envs[0]
+    state = first.unwrapped.scene.scene_obs()
+    module.rollout("expert", [other, job])
+    assert first.unwrapped.scene is None  # the earlier rollout's simulation was closed
+    env, after = module.envs[0], module.rollout("expert", [job])[0]
+    assert module.envs[0] is not env and env.unwrapped.scene is None
+    assert (after["success"], after["steps"]) == (alone["success"], alone["steps"])
+    assert alone["success"] and alone["steps"] < 90
+    np.testing.assert_array_equal(module.envs[0].unwrapped.scene.scene_obs(), state)
+    module._close_envs()  # what the end of the test epoch does
+    assert module.envs == []
 
 
 def test_eval_puts_the_agents_models_on_the_trainers_device(tmp_path):

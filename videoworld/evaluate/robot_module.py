@@ -110,7 +110,7 @@ class RobotEvalModule(L.LightningModule):
             raise ValueError(f"unknown agents {bad}: choose from {AGENTS}")
         self.agents: dict[str, Any] = {}
         self.rollouts: list[dict] = []
-        self.envs: dict[bool, list] = {False: [], True: []}  # by blind (no camera)
+        self.envs: list = []  # the last rollout's envs, closed when the next one starts
         self._videos: dict[tuple[str, str], int] = defaultdict(int)
 
     # ------------------------------------------------------------------ setup
@@ -172,22 +172,36 @@ class RobotEvalModule(L.LightningModule):
                 if model is not None:
                     model.to(self.device)
 
-    def _env(self, i: int, blind: bool = False):
-        """Env ``i`` of the pool; ``blind`` ones render no camera: for agents that read no frames
-        (expert, random), in rollouts that are not filmed. Rendering does not touch the physics,
-        so their rollouts are the same, at a third of the cost of a step."""
+    def _new_envs(self, blind: list[bool]) -> list:
+        """A new simulation for each job of a rollout batch; ``blind`` ones render no camera: for agents that read
+        no frames (expert, random), in rollouts that are not filmed. Rendering does not touch the
+        physics, so their rollouts are the same, at a third of the cost of a step.
+
+        A new simulation each time, not a pooled one reset with ``restoreState``: that does not
+        undo everything an earlier episode left in the simulation (bullet3 issues #2982, #4387; the
+        data recipe's :func:`~data_recipes.robot_demos.fresh_env`). With pooled envs, an oracle
+        rollout that fails on a new env succeeded after the env had run the Push and Open/Close
+        rollouts, so an agent's figures depended on which agents and batches ran before it
+        (docs/BENCHMARKS.md, "Robot main job", session 34). Building an env takes about 50 ms,
+        against seconds for a rollout. The last rollout's envs stay open until the next
+        rollout, so a caller can read their final state."""
         from videoworld.envs.tabletop import TabletopEnv
 
-        pool = self.envs[blind]
-        while len(pool) <= i:
-            pool.append(
-                TabletopEnv(
-                    image_size=self.image_size,
-                    max_episode_steps=self.hparams.max_steps,
-                    cameras=() if blind else ("static",),
-                )
+        self._close_envs()
+        self.envs = [
+            TabletopEnv(
+                image_size=self.image_size,
+                max_episode_steps=self.hparams.max_steps,
+                cameras=() if b else ("static",),
             )
-        return pool[i]
+            for b in blind
+        ]
+        return self.envs
+
+    def _close_envs(self) -> None:
+        for env in self.envs:
+            env.close()
+        self.envs = []
 
     # ------------------------------------------------------------------ rollouts
     def test_step(self, batch: list[dict], batch_idx: int) -> None:
@@ -200,7 +214,7 @@ class RobotEvalModule(L.LightningModule):
         agent = self.agents[name]
         record = [self._wants_video(name, j) for j in jobs]
         blind = not getattr(agent, "reads_frames", True)
-        envs = [self._env(i, blind and not r) for i, r in enumerate(record)]
+        envs = self._new_envs([blind and not r for r in record])
         size = self.image_size
         blank = np.zeros((size, size, 3), np.uint8)  # a blind env's frame: the agent ignores it
         obs, instructions = [], []
@@ -294,9 +308,7 @@ class RobotEvalModule(L.LightningModule):
             max_steps=self.hparams.max_steps,
             rollouts=self.rollouts,
         )
-        for env in (*self.envs[False], *self.envs[True]):
-            env.close()
-        self.envs = {False: [], True: []}
+        self._close_envs()
 
     def configure_optimizers(self):
         return None
