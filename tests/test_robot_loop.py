@@ -305,7 +305,8 @@ def test_every_rollout_starts_from_new_simulations(tmp_path):
     state = first.unwrapped.scene.scene_obs()
     module.rollout("expert", [other, job])
     assert first.unwrapped.scene is None  # the earlier rollout's simulation was closed
-    env, after = module.envs[0], module.rollout("expert", [job])[0]
+    env = module.envs[0]
+    (after,) = module.rollout("expert", [job])
     assert module.envs[0] is not env and env.unwrapped.scene is None
     assert (after["success"], after["steps"]) == (alone["success"], alone["steps"])
     assert alone["success"] and alone["steps"] < 90

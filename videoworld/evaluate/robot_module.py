@@ -78,7 +78,8 @@ class RobotEvalModule(L.LightningModule):
         oracle_ckpt: the action-supervised oracle (:mod:`videoworld.ar.oracle`).
         idm_ckpt: the robot IDM (VideoWorld and video-only).
         ldm_ckpt: the LDM (codes of the video-only agent's predicted transitions).
-        tokenizer_ckpt: the frozen tokenizer (frames <-> tokens) of the learned agents (default: the AR's own).
+        tokenizer_ckpt: the frozen tokenizer (frames <-> tokens) of the learned agents (default:
+            the AR's own).
         max_steps: rollout limit (CALVIN: 360).
         image_size: camera side when no learned agent fixes it (else the tokenizer's).
         videos_per_group: rollouts per agent and task group saved as MP4.
@@ -173,9 +174,10 @@ class RobotEvalModule(L.LightningModule):
                     model.to(self.device)
 
     def _new_envs(self, blind: list[bool]) -> list:
-        """A new simulation for each job of a rollout batch; ``blind`` ones render no camera: for agents that read
-        no frames (expert, random), in rollouts that are not filmed. Rendering does not touch the
-        physics, so their rollouts are the same, at a third of the cost of a step.
+        """A new simulation for each job of a rollout batch; ``blind`` ones render no camera: for
+        agents that read no frames (expert, random), in rollouts that are not filmed. Rendering
+        does not touch the physics, so their rollouts are the same, at a third of the cost of a
+        step.
 
         A new simulation each time, not a pooled one reset with ``restoreState``: that does not
         undo everything an earlier episode left in the simulation (bullet3 issues #2982, #4387; the
