@@ -11,8 +11,10 @@ H codes and the next frame x̂_{t+1} (decoded by the tokenizer); the IDM maps (x
 x_t) to the action, which the env executes (supplement A). An IDM or oracle trained with
 ``proprio`` also gets the robot's state (``robot_obs``) at x_t, read from the env. The video-only
 transformer has no codes: its IDM gets the LDM's codes of its own predicted transition (x_t,
-x̂_{t+1} held for the H frames), the frozen LDM used as a fixed perception of change. The oracle reads the action off
-its head directly; the expert plans from the simulator state.
+x̂_{t+1} held for the H frames), the frozen LDM used as a fixed perception of change. An IDM
+trained with ``chunk`` > 1 predicts the next ``chunk`` actions, and the agent executes their
+temporal ensemble, as the oracle's. The oracle reads the action off its head directly; the expert
+plans from the simulator state.
 """
 
 from __future__ import annotations
@@ -161,10 +163,13 @@ class VideoWorldAgent(HistoryAgent):
         self.temperature, self.top_k = temperature, top_k
         self.generator = torch.Generator().manual_seed(seed)
         self.last_pred: torch.Tensor | None = None  # generated next frames [b, 3, S, S] (videos)
+        self.chunk = int(idm.hparams.get("chunk", 1))
+        self.decay = float(idm.hparams.get("ensemble_decay", 0.0))
 
     def reset(self, obs, instructions, envs, seeds) -> None:
         super().reset(obs, instructions, envs, seeds)
         self.H = self.ar.cfg.H if self.with_codes else self.ldm.H
+        self.past: list[list[torch.Tensor]] = [[] for _ in instructions]  # IDM chunks, newest last
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, active: Sequence[int]) -> np.ndarray:
@@ -198,13 +203,19 @@ class VideoWorldAgent(HistoryAgent):
             codes = self.ldm.codes(clip).cpu()
         self.codes = append_step(self.codes, codes, active, len(self.instructions), self.steps)
         state = self.observe_state(active)[:, -1] if self.idm.hparams.get("proprio") else None
-        action = self.idm.predict_action(
-            nxt.to(self.idm.device),
-            codes.to(self.idm.device),
-            frames.to(self.idm.device),
-            state,
-        )
-        return action.cpu().numpy()
+        device = self.idm.device
+        chunks = self.idm.predict_chunk(
+            nxt.to(device), codes.to(device), frames.to(device), state
+        ).cpu()  # [b, chunk, 7]
+        if self.chunk == 1:
+            return chunks[:, 0].numpy()
+        from videoworld.ar.oracle import to_action
+
+        out = []
+        for row, i in enumerate(active):
+            self.past[i] = (self.past[i] + [chunks[row]])[-self.chunk :]
+            out.append(temporal_ensemble(self.past[i], self.decay))
+        return to_action(torch.stack(out)).numpy()
 
 
 class OracleAgent(HistoryAgent):

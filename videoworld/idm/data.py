@@ -13,7 +13,8 @@ split, which holds other games / episodes than train by construction of the data
 A clip of 1+H frames starting at state x_t yields one sample: x_t, x_{t+1}, the H code ids, and
 the action a_t that led from x_t to x_{t+1} (Go: the first move of the clip as a class
 ``row * size + col`` in sgfmill coordinates, ``size**2`` for pass; robot: the first 7-D relative
-action of the clip).
+action of the clip, or with ``chunk`` > 1 its first ``chunk`` actions, the ones whose frames the H
+codes summarise).
 """
 
 from __future__ import annotations
@@ -116,13 +117,24 @@ def move_label(meta: dict, size: int = 9) -> int:
     raise KeyError(f"meta.json has neither 'move' nor 'moves' (keys: {sorted(meta)})")
 
 
-def action_label(meta: dict) -> np.ndarray:
+def action_label(meta: dict, chunk: int = 1) -> np.ndarray:
     """The 7-D relative action from x_t to x_{t+1}: the first of ``meta["actions"]`` or
-    ``meta["rel_actions"]``, else ``meta["action"]``."""
+    ``meta["rel_actions"]``, else ``meta["action"]``. With ``chunk`` > 1 the clip's first
+    ``chunk`` actions, [chunk, 7]."""
     for name in ("actions", "rel_actions"):
         if name in meta:
-            return np.asarray(meta[name][0], dtype=np.float32).reshape(ACTION_DIM)
+            acts = np.asarray(meta[name], dtype=np.float32).reshape(-1, ACTION_DIM)
+            if chunk == 1:
+                return acts[0]
+            if len(acts) < chunk:
+                raise ValueError(
+                    f"chunk {chunk} needs {chunk} actions per clip; this clip holds "
+                    f"{len(acts)} (its H): use chunk <= H"
+                )
+            return acts[:chunk]
     if "action" in meta:
+        if chunk != 1:
+            raise ValueError(f"chunk {chunk} needs a clip's 'actions'; this meta.json has one")
         return np.asarray(meta["action"], dtype=np.float32).reshape(ACTION_DIM)
     raise KeyError(f"meta.json has no 'actions', 'rel_actions' or 'action' (keys: {sorted(meta)})")
 
@@ -147,6 +159,7 @@ class IDMData(ShardDataModule):
         label_games: a number of labelled games / episodes instead (overrides the fraction).
         label_seed: seed of the labelled subset (default: ``seed``).
         board_size: Go board size (classes = size**2 + 1).
+        chunk: robot: actions per sample, ``[chunk, 7]`` when > 1 (the IDM's ``chunk``).
     """
 
     sources: ClassVar[dict[str, tuple[str, ...]]] = {
@@ -163,9 +176,12 @@ class IDMData(ShardDataModule):
         label_games: int | None = None,
         label_seed: int | None = None,
         board_size: int = 9,
+        chunk: int = 1,
         **kwargs: Any,
     ) -> None:
         super().__init__(**kwargs)
+        if chunk < 1 or (chunk > 1 and domain != "robot"):
+            raise ValueError(f"chunk={chunk}: use 1, or chunk > 1 with domain 'robot' only")
         self.domain = domain
         self._subset: dict[str, Any] | None = None
 
@@ -221,7 +237,7 @@ class IDMData(ShardDataModule):
         if self.domain == "go":
             out["move"] = torch.tensor(move_label(meta, self.hparams.board_size))
         else:
-            out["action"] = torch.from_numpy(action_label(meta))
+            out["action"] = torch.from_numpy(action_label(meta, self.hparams.chunk))
             if "robot_obs" in meta:  # the robot state at x_t (read by an IDM with proprio)
                 out["robot_obs"] = torch.tensor(meta["robot_obs"][0], dtype=torch.float32)
         return out

@@ -1,15 +1,41 @@
-"""The IDM's validation metrics (supplement A): running sums reduced over DDP ranks, and the
-``idm_metrics.json`` summary of Go's move accuracies or the robot's per-dimension errors."""
+"""The IDM's robot loss and validation metrics (supplement A): running sums reduced over DDP
+ranks, and the ``idm_metrics.json`` summary of Go's move accuracies or the robot's per-dimension
+errors."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 from torchmetrics import Metric
 
+METRICS_FILE = "idm_metrics.json"
 GRIPPER = 6  # index of the gripper in the 7-D action
 CONTINUOUS_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def chunked_labels(act: torch.Tensor, chunk: int) -> torch.Tensor:
+    """Robot labels [B, 7] or [B, chunk, 7] -> [B, chunk, 7], checked against the IDM's ``chunk``."""
+    act = act[:, None] if act.dim() == 2 else act
+    if act.shape[1] != chunk:
+        raise ValueError(
+            f"the IDM regresses chunk={chunk} actions a sample but the data give "
+            f"{act.shape[1]}: set data.init_args.chunk {chunk}"
+        )
+    return act
+
+
+def robot_loss(out: torch.Tensor, act: torch.Tensor, gripper_loss: str = "bce") -> torch.Tensor:
+    """Outputs and labels [B, chunk, 7]: MSE on xyz and Euler angles plus, with ``bce``, binary
+    cross-entropy on the gripper logit (target: open, ``act[..., 6] > 0``); ``mse``: all MSE."""
+    if gripper_loss == "mse":
+        return F.mse_loss(out, act)
+    cont = F.mse_loss(out[..., :GRIPPER], act[..., :GRIPPER])
+    grip = F.binary_cross_entropy_with_logits(out[..., GRIPPER], (act[..., GRIPPER] > 0).float())
+    return cont + grip
 
 
 class Sums(Metric):
@@ -65,3 +91,19 @@ def robot_summary(
         val["mse_generated_continuous_mean"] = gen_err.compute().item()
         logs["val/mse_generated"] = val["mse_generated_continuous_mean"]
     return val, logs
+
+
+def write_metrics(path: Path, module: Any, record: dict[str, Any], val: dict[str, Any]) -> None:
+    """``idm_metrics.json``: ``record`` with the module's step and epoch, the ``val`` record and
+    the first and latest train loss of the run (``module._train_loss``)."""
+    losses = module._train_loss
+    record = {
+        **record,
+        "global_step": int(module.global_step),
+        "epoch": int(module.current_epoch),
+        "val": val,
+        "train_loss_first": losses[0] if losses else None,
+        "train_loss_last": losses[-1] if losses else None,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=1))

@@ -22,19 +22,26 @@ With ``proprio`` (robot) the IDM also reads the robot's own state at x_t (CALVIN
 through :func:`videoworld.envs.proprio.proprio_features`, one more row beside the frame and code
 rows), as CALVIN's policies do: the arm's pose in a 64-px frame is coarse. The data recipe
 records it with every frame; the AR and LDM never read it.
+
+With ``chunk`` > 1 (robot) the IDM regresses the clip's first ``chunk`` actions instead of one,
+as the oracle does (ACT's action chunking, Zhao et al. 2023): the H codes summarise the coming H
+frames, so they name more than the next step's motion. The agent executes the temporal ensemble
+of the last ``chunk`` predictions for the step (``ensemble_decay``, the oracle's weights). Not in
+the paper, whose IDM maps the codes to one action.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any, Literal
 
 import lightning as L
 import torch
 import torch.nn.functional as F
+from einops import rearrange
 
 from videoworld.envs.proprio import PROPRIO_DIM, proprio_features
+from videoworld.idm import metrics
 from videoworld.idm.checkpoints import init_state, ldm_code_table
 from videoworld.idm.generated import (
     GeneratedInputs,
@@ -47,8 +54,6 @@ from videoworld.idm.generated import (
 )
 from videoworld.idm.metrics import CONTINUOUS_NAMES, GRIPPER, Sums, go_summary, robot_summary
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
-
-METRICS_FILE = "idm_metrics.json"
 
 
 class IDMModule(L.LightningModule):
@@ -68,6 +73,8 @@ class IDMModule(L.LightningModule):
     true next frames, fine-tuned here with the AR's generated inputs); the optimiser starts afresh.
     ``still_fraction`` (Go): the share of each training batch shown with x_{t+1} := x_t and
     labelled a pass, codes kept (:func:`videoworld.idm.generated.still_rows`; 0 = off).
+    ``chunk`` (robot): actions regressed per sample, ``ensemble_decay`` their closed-loop
+    weights (see the module docstring; 1 = one action, the paper's IDM).
     """
 
     def __init__(
@@ -92,15 +99,19 @@ class IDMModule(L.LightningModule):
         init_ckpt: Path | None = None,
         generated_target: Literal["label", "consistent"] = "label",
         still_fraction: float = 0.0,
+        chunk: int = 1,
+        ensemble_decay: float = 0.01,
     ) -> None:
         super().__init__()
         check_input_options(domain, proprio, generated_target, generated_fraction, still_fraction)
+        if chunk < 1 or (chunk > 1 and domain != "robot"):
+            raise ValueError(f"chunk={chunk}: use 1, or chunk > 1 for the robot IDM only")
         self.save_hyperparameters()
         # a str, not a Path, so that checkpoints load with torch.load(weights_only=True)
         for name in ("ldm_ckpt", "ar_ckpt", "tokenizer_ckpt", "init_ckpt"):
             self.hparams[name] = None if self.hparams[name] is None else str(self.hparams[name])
         self._generated: GeneratedInputs | RobotGeneratedInputs | None = None
-        self.out_dim = board_size * board_size + 1 if domain == "go" else GRIPPER + 1
+        self.out_dim = board_size * board_size + 1 if domain == "go" else (GRIPPER + 1) * chunk
         table = fsq_code_table(fsq_levels)  # replaced by the LDM's own table in setup("fit")
         self.register_buffer("code_table", table)
         self.model = InverseDynamicsModel(
@@ -221,8 +232,21 @@ class IDMModule(L.LightningModule):
         [B, 15] with ``proprio``."""
         if self.hparams.domain != "robot":
             raise ValueError("predict_action is for the robot IDM; this one is domain='go'")
-        out = self(next_frame, codes, current_frame, robot_obs).clone()
-        out[:, GRIPPER] = torch.where(out[:, GRIPPER] > 0, 1.0, -1.0)
+        return self.predict_chunk(next_frame, codes, current_frame, robot_obs)[:, 0]
+
+    @torch.no_grad()
+    def predict_chunk(
+        self,
+        next_frame: torch.Tensor,
+        codes: torch.Tensor,
+        current_frame: torch.Tensor | None = None,
+        robot_obs: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Robot: -> the next ``chunk`` actions [B, chunk, 7] (gripper +1 open / -1 close)."""
+        if self.hparams.domain != "robot":
+            raise ValueError("predict_chunk is for the robot IDM; this one is domain='go'")
+        out = rearrange(self(next_frame, codes, current_frame, robot_obs), "b (c a) -> b c a", a=7)
+        out[..., GRIPPER] = torch.where(out[..., GRIPPER] > 0, 1.0, -1.0)
         return out
 
     @torch.no_grad()
@@ -240,6 +264,7 @@ class IDMModule(L.LightningModule):
             pred = self.predict_move(next_frame, codes, current_frame).argmax(-1)
             return {"move_accuracy": (pred == target.to(pred.device)).float().mean().item()}
         pred = self.predict_action(next_frame, codes, current_frame, robot_obs)
+        target = target[:, 0] if target.dim() == 3 else target  # a chunk: its first action
         err = (pred[:, :GRIPPER] - target[:, :GRIPPER].to(pred)) ** 2
         out = {f"mse_{n}": v.item() for n, v in zip(CONTINUOUS_NAMES, err.mean(0))}
         grip = (pred[:, GRIPPER] > 0) == (target[:, GRIPPER].to(pred) > 0)
@@ -250,12 +275,10 @@ class IDMModule(L.LightningModule):
     def _loss(self, out: torch.Tensor, batch: dict[str, Any]) -> torch.Tensor:
         if self.hparams.domain == "go":
             return F.cross_entropy(out, batch["move"])
-        act = batch["action"].float()
-        if self.hparams.gripper_loss == "mse":
-            return F.mse_loss(out, act)
-        cont = F.mse_loss(out[:, :GRIPPER], act[:, :GRIPPER])
-        grip = F.binary_cross_entropy_with_logits(out[:, GRIPPER], (act[:, GRIPPER] > 0).float())
-        return cont + grip
+        act = metrics.chunked_labels(batch["action"].float(), self.hparams.chunk)
+        return metrics.robot_loss(
+            rearrange(out, "b (c a) -> b c a", a=7), act, self.hparams.gripper_loss
+        )
 
     def _outputs(self, batch: dict[str, Any], generated: int = 0) -> torch.Tensor:
         """Outputs for a batch; its first ``generated`` rows get the AR's next frame and codes."""
@@ -298,7 +321,8 @@ class IDMModule(L.LightningModule):
             if read is not None:
                 self.reader_acc.update((read.to(out.device) == batch["move"]).float()[:, None])
         else:
-            act = batch["action"].float()
+            act = metrics.chunked_labels(batch["action"].float(), self.hparams.chunk)[:, 0]
+            out = out[:, : GRIPPER + 1]
             pred = out.detach().clone()
             if self.hparams.gripper_loss == "bce":
                 pred[:, GRIPPER] = torch.where(pred[:, GRIPPER] > 0, 1.0, -1.0)
@@ -327,15 +351,15 @@ class IDMModule(L.LightningModule):
             "samples": int(self.val_loss.n.item()),
         }
         if self.hparams.domain == "go":
-            metrics = (self.acc, self.reader_acc, self.gen_acc)
-            record, logs = go_summary(*metrics, self._reader_note)
+            sums = (self.acc, self.reader_acc, self.gen_acc)
+            record, logs = go_summary(*sums, self._reader_note)
         else:
-            metrics = (self.sq_err, self.grip_acc, self.gen_err)
-            record, logs = robot_summary(*metrics)
+            sums = (self.sq_err, self.grip_acc, self.gen_err)
+            record, logs = robot_summary(*sums)
         val.update(record)
         for name, value in logs.items():
             self.log(name, value)
-        for m in (*metrics, self.val_loss):
+        for m in (*sums, self.val_loss):
             m.reset()
         if not self.trainer.sanity_checking:
             self._write_metrics(val)
@@ -359,20 +383,11 @@ class IDMModule(L.LightningModule):
                 self._generated.prefetch(dm.dataset(split, train))
 
     def _write_metrics(self, val: dict[str, Any]) -> None:
-        if not self.trainer.is_global_zero or self.trainer.log_dir is None:
-            return
-        record = {
-            "domain": self.hparams.domain,
-            "global_step": int(self.global_step),
-            "epoch": int(self.current_epoch),
-            "labelled": self._labelled_summary(),
-            "val": val,
-            "train_loss_first": self._train_loss[0] if self._train_loss else None,
-            "train_loss_last": self._train_loss[-1] if self._train_loss else None,
-        }
-        path = Path(self.trainer.log_dir) / METRICS_FILE
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(record, indent=1))
+        if self.trainer.is_global_zero and self.trainer.log_dir is not None:
+            record = {"domain": self.hparams.domain, "labelled": self._labelled_summary()}
+            metrics.write_metrics(
+                Path(self.trainer.log_dir) / metrics.METRICS_FILE, self, record, val
+            )
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         fused = self.device.type in ("cpu", "cuda")  # one kernel per step: ~6x faster on CPU
