@@ -128,6 +128,11 @@ def test_smoke_closed_loop_end_to_end(robot_root, monkeypatch):
             ["fit", "--config", str(SMOKE / f"{stage}.yaml"), *(short if stage == "idm" else quiet)]
         )
         assert (runs / stage / "checkpoints" / "best.ckpt").is_file(), stage
+    # the IDM regresses the clips' next 2 actions (chunk, as the default's 8), which the closed
+    # loop below executes as a temporal ensemble
+    from videoworld.idm.module import load_idm
+
+    assert load_idm(runs / "idm" / "checkpoints" / "best.ckpt").out_dim == 2 * 7
     # the IDM was fine-tuned on the AR's generated inputs and scored on them too
     idm_val = json.loads((runs / "idm" / "idm_metrics.json").read_text())["val"]
     assert idm_val["mse_generated_continuous_mean"] >= 0.0

@@ -41,6 +41,11 @@ model:
     hidden: 512
     lr: 1.0e-3               # the paper: 1e-4 for 1M steps; the CPU budget is ~1k steps
     weight_decay: 0.01
+    # chunk: the clip's next 8 actions, executed as the oracle's temporal ensemble (not in the
+    # paper). On session 34's chain VideoWorld rose from 5.6% to 16.7% and video-only fell from
+    # 6.9% to 1.4% (docs/BENCHMARKS.md, "Robot main job", session 35). data.init_args.chunk matches
+    chunk: 8
+    ensemble_decay: 0.01
 data:
   class_path: videoworld.idm.data.IDMData
   init_args:
@@ -52,3 +57,4 @@ data:
     label_fraction: 0.2      # share of train episodes with labels ("few labels")
     label_games: null
     seed: 0
+    chunk: 8  # = model.init_args.chunk

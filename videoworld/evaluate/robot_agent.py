@@ -124,7 +124,7 @@ class VideoWorldAgent(HistoryAgent):
 
     Args:
         ar: the robot :class:`~videoworld.ar.module.ARModule`.
-        idm: the robot IDM (``predict_action``).
+        idm: the robot IDM (``predict_chunk``: one action, or ``chunk`` of them).
         ldm: the frozen LDM, needed only for an AR without codes.
         temperature, top_k: sampling of the AR (0: greedy).
         tokenizer: the frozen tokenizer (default: the AR's own ``tokenizer_ckpt``).

@@ -40,6 +40,9 @@ model:
     hidden: 512
     lr: 1.0e-4
     weight_decay: 0.01
+    # chunk: the next 8 actions (the CPU default's; not in the paper, see configs/robot/idm.yaml)
+    chunk: 8
+    ensemble_decay: 0.01
 data:
   class_path: videoworld.idm.data.IDMData
   init_args:
@@ -51,3 +54,4 @@ data:
     label_fraction: 0.2
     label_games: null
     seed: 0
+    chunk: 8  # = model.init_args.chunk

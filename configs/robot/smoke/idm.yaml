@@ -39,6 +39,9 @@ model:
     hidden: 64
     lr: 1.0e-3
     weight_decay: 0.01
+    # chunk: as the default, bounded by the smoke clips' H = 2
+    chunk: 2
+    ensemble_decay: 0.01
 data:
   class_path: videoworld.idm.data.IDMData
   init_args:
@@ -50,3 +53,4 @@ data:
     label_fraction: 1.0
     label_games: 1
     seed: 0
+    chunk: 2  # = model.init_args.chunk
