@@ -43,7 +43,8 @@ model:
     weight_decay: 0.01
     # chunk: the clip's next 8 actions, executed as the oracle's temporal ensemble (not in the
     # paper). On session 34's chain VideoWorld rose from 5.6% to 16.7% and video-only fell from
-    # 6.9% to 1.4% (docs/BENCHMARKS.md, "Robot main job", session 35). data.init_args.chunk matches
+    # 6.9% to 1.4% (docs/BENCHMARKS.md, "Robot main job", session 35). data.init_args.chunk
+    # must match it
     chunk: 8
     ensemble_decay: 0.01
 data:

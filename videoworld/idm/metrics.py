@@ -93,14 +93,15 @@ def robot_summary(
     return val, logs
 
 
-def write_metrics(path: Path, module: Any, record: dict[str, Any], val: dict[str, Any]) -> None:
-    """``idm_metrics.json``: ``record`` with the module's step and epoch, the ``val`` record and
-    the first and latest train loss of the run (``module._train_loss``)."""
+def write_metrics(path: Path, module: Any, labelled: Any, val: dict[str, Any]) -> None:
+    """``idm_metrics.json``: the module's domain, step and epoch, the ``labelled`` subset's
+    summary, the ``val`` record and the first and latest train loss of the run."""
     losses = module._train_loss
     record = {
-        **record,
+        "domain": module.hparams.domain,
         "global_step": int(module.global_step),
         "epoch": int(module.current_epoch),
+        "labelled": labelled,
         "val": val,
         "train_loss_first": losses[0] if losses else None,
         "train_loss_last": losses[-1] if losses else None,

@@ -384,10 +384,8 @@ class IDMModule(L.LightningModule):
 
     def _write_metrics(self, val: dict[str, Any]) -> None:
         if self.trainer.is_global_zero and self.trainer.log_dir is not None:
-            record = {"domain": self.hparams.domain, "labelled": self._labelled_summary()}
-            metrics.write_metrics(
-                Path(self.trainer.log_dir) / metrics.METRICS_FILE, self, record, val
-            )
+            path = Path(self.trainer.log_dir) / metrics.METRICS_FILE
+            metrics.write_metrics(path, self, self._labelled_summary(), val)
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         fused = self.device.type in ("cpu", "cuda")  # one kernel per step: ~6x faster on CPU
