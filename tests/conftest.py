@@ -19,6 +19,19 @@ TINY_SIZE = 32
 TINY_H = 2
 
 
+@pytest.fixture
+def one_thread():
+    """One intra-op torch thread for tests of tiny models: on a shared 2-core machine two threads
+    only contend (~10x slower). A test file opts in with
+    ``pytestmark = pytest.mark.usefixtures("one_thread")``."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _toy_clip(rng: np.random.Generator, size: int, frames: int) -> np.ndarray:
     """A board-like clip: a grid and one more disc per frame (stand-in until Go shards are used)."""
     import cv2

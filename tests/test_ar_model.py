@@ -31,13 +31,7 @@ from videoworld.ar.vocab import (
 TINY = TransformerConfig(d_model=32, n_layers=2, n_heads=2, max_seq_len=128)
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny models run ~20x faster on one thread than on two busy cores (no spinning threads)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/conftest.py
 
 
 def _net(vocab_size: int = 60, num_words: int = 0) -> Transformer:

@@ -16,13 +16,7 @@ from videoworld.idm.reader import UNREADABLE, move_from_grids
 LEVELS = [8, 8, 8, 5, 5, 5]
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One intra-op thread: on a shared 2-core machine, two threads contend and run ~10x slower."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/conftest.py
 
 
 def n_params(module: torch.nn.Module) -> int:

@@ -18,12 +18,7 @@ from videoworld.idm.module import IDMModule
 SMOKE = "configs/robot/smoke"
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/conftest.py
 
 
 def test_labels_are_the_clips_first_actions():

@@ -24,13 +24,7 @@ SPLITS = {"train": (0, 6), "val": (100, 2), "test": (200, 1)}  # first game id, 
 PLIES = 4  # clips per game; one shard per game
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One intra-op thread: on a shared 2-core machine, two threads contend and run ~10x slower."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/conftest.py
 
 
 def _go_clip(rng: np.random.Generator) -> tuple[np.ndarray, int]:

@@ -17,13 +17,7 @@ TINY = dict(image_size=32, grid=8, levels=[8, 5, 5, 5], channels=8, channel_mult
             norm_groups=4)  # fmt: skip
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny models: threads only add overhead (and stall on a shared machine)."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/conftest.py
 
 
 TOY = dict(image_size=TINY_SIZE, grid=4, board_reader=None)  # 32 px toy clips, not Go renders

@@ -22,13 +22,7 @@ TOY = ["--model.init_args.board_reader", "null", "--model.init_args.image_size",
        "--model.init_args.grid", "4"]  # fmt: skip
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny models: threads only add overhead (and stall on a shared machine)."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/conftest.py
 
 
 @pytest.mark.parametrize("path", CONFIGS)

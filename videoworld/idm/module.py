@@ -245,7 +245,9 @@ class IDMModule(L.LightningModule):
         """Robot: -> the next ``chunk`` actions [B, chunk, 7] (gripper +1 open / -1 close)."""
         if self.hparams.domain != "robot":
             raise ValueError("predict_chunk is for the robot IDM; this one is domain='go'")
-        out = rearrange(self(next_frame, codes, current_frame, robot_obs), "b (c a) -> b c a", a=7)
+        out = rearrange(
+            self(next_frame, codes, current_frame, robot_obs), "b (c a) -> b c a", a=GRIPPER + 1
+        )
         out[..., GRIPPER] = torch.where(out[..., GRIPPER] > 0, 1.0, -1.0)
         return out
 
@@ -277,7 +279,7 @@ class IDMModule(L.LightningModule):
             return F.cross_entropy(out, batch["move"])
         act = metrics.chunked_labels(batch["action"].float(), self.hparams.chunk)
         return metrics.robot_loss(
-            rearrange(out, "b (c a) -> b c a", a=7), act, self.hparams.gripper_loss
+            rearrange(out, "b (c a) -> b c a", a=GRIPPER + 1), act, self.hparams.gripper_loss
         )
 
     def _outputs(self, batch: dict[str, Any], generated: int = 0) -> torch.Tensor:
