@@ -164,3 +164,32 @@ def test_report_states_the_claim_and_each_floor():
     assert "**not met**" not in text and "The interval excludes 0" in text
     assert "McNemar's exact p < 0.001" in text
     assert claim_lines({}) == []
+
+
+def test_gnugo_resignation_is_counted_against_it():
+    """GNU Go 3.8 misjudges this 6-move line on 9x9 (it scores its E4-E6 wall dead, `estimate_score`
+    W+56.6) and resigns as Black, at level 1 and 10 alike; the eval of session 36 met it twice.
+    The game is the scripted White's win, and the summary names who resigned."""
+
+    class Scripted(RandomPlayer):
+        def genmove(self, board):
+            moves = [from_vertex(v) for v in ("F5", "G5", "C5")]
+            return moves[len(board.moves) // 2] if len(board.moves) < 6 else super().genmove(board)
+
+    from videoworld.evaluate import arena
+    from videoworld.evaluate.report import resigned
+
+    arena._CACHE['{"kind": "scripted"}'] = Scripted(name="scripted")
+    try:
+        r = play_game(
+            {"kind": "gtp", "level": 1, "seed": 0}, {"kind": "scripted"}, referee=None, game_id=7
+        )
+    finally:
+        arena._CACHE.clear()
+    assert r.moves == ["E5", "F5", "E6", "G5", "E4", "C5"], r.moves
+    assert (r.winner, r.result) == ("w", "W+R")
+    summary = summarise([r])
+    assert summary["resignations"] == {"gnugo-l1": 1}
+    assert summary["pairs"]["scripted vs gnugo-l1"]["wins"] == 1.0
+    assert resigned(summary) == "1 game ended by resignation (gnugo-l1 resigned 1)"
+    assert resigned(summarise([])) == "0 games ended by resignation"

@@ -54,6 +54,8 @@ def test_smoke_chain_writes_every_artifact(smoke_pipeline):
     assert results["offline"]["videoworld"]["positions"] > 0
     assert results["offline"]["videoworld"]["game_move_positions"] > 0
     assert results["arena"]["games"] > 0
+    resigned = sum(results["arena"]["resignations"].values())
+    assert f"{resigned} game{'s' if resigned != 1 else ''} ended by resignation" in report
     claim = results["claim"]  # VideoWorld minus video-only, over the same positions
     assert claim["positions"] == results["offline"]["video-only"]["positions"] > 0
     # paired over the same positions, the difference is that of the two agents' accuracies

@@ -195,8 +195,13 @@ def summarise(results: list[GameResult]) -> dict:
         "void": sum(r.void for r in results),
         "referee_disagreements": sum(r.referee_agrees is False for r in results),
         "forfeits": sum(r.illegal_by is not None for r in results),
+        "resignations": {},  # per player: the games it resigned (GNU Go may, after a few moves)
         "pairs": {},
     }
+    for r in results:
+        if not r.void and r.result.endswith("+R"):
+            loser = r.white if r.winner == "b" else r.black
+            out["resignations"][loser] = out["resignations"].get(loser, 0) + 1
     for r in results:
         if r.void:
             continue

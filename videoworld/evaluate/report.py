@@ -96,6 +96,17 @@ def _p(value: float) -> str:
     return "p < 0.001" if value < 0.001 else f"p = {value:.3f}"
 
 
+def resigned(arena: dict) -> str:
+    """``"2 games ended by resignation (gnugo-l1 resigned 1, ...)"`` from the arena summary: a
+    resignation is a loss and counts as the opponent's win, so the report says who resigned."""
+    counts = arena.get("resignations", {})
+    if not counts:
+        return "0 games ended by resignation"
+    who = ", ".join(f"{name} resigned {n}" for name, n in sorted(counts.items()))
+    total = sum(counts.values())
+    return f"{total} game{'s' if total != 1 else ''} ended by resignation ({who})"
+
+
 def claim_lines(results: dict) -> list[str]:
     """The paper's central claim, small, and the floors, from ``results`` (``eval.json``)."""
     claim = results.get("claim")
@@ -208,7 +219,7 @@ def write_go_report(results: dict, strip: list[torch.Tensor], path: Path) -> Pat
         *go_table(results),
         "",
         f"Arena: {arena.get('games', 0)} games, {arena.get('void', 0)} void, "
-        f"{arena.get('forfeits', 0)} forfeits by illegal moves, "
+        f"{arena.get('forfeits', 0)} forfeits by illegal moves, {resigned(arena)}, "
         f"{arena.get('referee_disagreements', 0)} disagreements between our area score and GNU Go's "
         "`final_score` on the winner. Elo: maximum likelihood over all non-void games, GNU Go "
         "level 10 anchored at 1800 (a documented, reproducible anchor; the paper anchors "
