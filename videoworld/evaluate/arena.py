@@ -199,12 +199,11 @@ def summarise(results: list[GameResult]) -> dict:
         "pairs": {},
     }
     for r in results:
-        if not r.void and r.result.endswith("+R"):
-            loser = r.white if r.winner == "b" else r.black
-            out["resignations"][loser] = out["resignations"].get(loser, 0) + 1
-    for r in results:
         if r.void:
             continue
+        if r.result.endswith("+R"):
+            loser = r.white if r.winner == "b" else r.black
+            out["resignations"][loser] = out["resignations"].get(loser, 0) + 1
         ref_winner = r.referee[:1].lower() if r.referee[:1] in ("B", "W") else None
         for me, opp in ((r.black, r.white), (r.white, r.black)):
             rec = out["pairs"].setdefault(
