@@ -40,7 +40,8 @@ model:
     # the symmetries below pool 8 copies at the same cost and do better. With them (session 36,
     # session 34's checkpoints, 721 positions): branch 4 gives legal 98.3 -> 99.2% (6 illegal
     # first proposals, the floor allows 7), Best-Action 11.2 -> 12.9%, but 4x the time a move
-    # (p50 204 -> 804 ms, one thread), which the 60-minute budget does not hold (BENCHMARKS).
+    # (p50 204 -> 804 ms, one thread; 602-619 ms since session 37's branches share x_t's
+    # forward pass), which the 60-minute budget does not hold (BENCHMARKS).
     branch: 0
     # eye_guard (session 16): refuse a candidate that fills one of the agent's own single-point
     # eyes, the random player's rule. A Go rule of thumb, not learned from video, so it is off.

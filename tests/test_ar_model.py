@@ -160,7 +160,8 @@ def test_branch_first_free_enumerates_the_top_codes():
     vocab = Vocab(frame_vocab=20, code_vocab=10)
     layout = GoLayout(vocab, H=3, tokens_per_frame=4, predict="codes+video")
     net = _net(vocab.size)
-    prefix = layout.prefix(torch.randint(0, 20, (3, 4)))
+    boards = torch.randint(0, 20, (3, 4))
+    prefix = layout.prefix(boards)
     template = layout.template()
     head, logp, filled = branch_first_free(net, prefix, template, k=4)
     assert head.shape == (12, filled) and filled == 2 and logp.shape == (3, 4)
@@ -177,6 +178,21 @@ def test_branch_first_free_enumerates_the_top_codes():
     assert torch.equal(branched[:, 0], generate(net, prefix, template))
     with pytest.raises(ValueError, match="branch k must be in 1..10"):
         branch_first_free(net, prefix, template, k=11)
+
+    # the branches sharing one pass over the prefix: its cache repeated per branch gives the
+    # same ids as feeding each branch its own copy of the prefix, greedy and checked alike
+    cache = net.new_cache()
+    shared_head, shared_logp, _ = branch_first_free(net, prefix, template, k=4, cache=cache)
+    assert torch.equal(shared_head, head) and torch.equal(shared_logp, logp)
+    assert cache.pos == prefix.shape[1] + filled - 1 and cache.k[0].shape[0] == 12
+    draft = layout.draft(boards.view(3, 2, 2)).repeat_interleave(4, 0)[:, filled:]
+    for guess in (None, draft):  # greedy, and x_t's tokens checked as the next frame's
+        cache = net.new_cache()
+        branch_first_free(net, prefix, template, k=4, cache=cache)
+        shared = generate(net, head[:, -1:], template[filled:], draft=guess, cache=cache)
+        assert torch.equal(shared, rest)
+    with pytest.raises(ValueError, match="use_cache=False"):
+        generate(net, head[:, -1:], template[filled:], use_cache=False, cache=net.new_cache())
 
 
 @pytest.mark.parametrize(

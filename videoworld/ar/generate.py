@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import torch
 
-from videoworld.ar.model import Transformer
+from videoworld.ar.model import KVCache, Transformer
 from videoworld.ar.vocab import Slot
 
 # drafted slots fed in one forward call at most: a wrong guess re-feeds the rest of its block, so
@@ -71,15 +71,21 @@ def generate(
     use_cache: bool = True,
     generator: torch.Generator | None = None,
     draft: torch.Tensor | None = None,
+    cache: KVCache | None = None,
 ) -> torch.Tensor:
     """Fill ``template`` after ``prefix`` [B, P] for every row of the batch -> ids [B, len(template)].
 
     ``draft`` [B, len(template)]: guessed ids (-1 = no guess) checked in blocks; used by greedy
-    decoding with the cache only (the output is the same, see the module docstring)."""
+    decoding with the cache only (the output is the same, see the module docstring). ``cache``:
+    one that already holds the positions before ``prefix`` for every row (``prefix`` is then
+    only the tokens after them, at least one), e.g. from :func:`branch_first_free`."""
+    if cache is not None and not use_cache:
+        raise ValueError("a cache was given with use_cache=False: pass one or the other")
     if draft is not None and sampling.temperature <= 0 and use_cache:
-        return _generate_drafted(model, prefix, template, draft, words)
+        return _generate_drafted(model, prefix, template, draft, words, cache)
     b = prefix.shape[0]
-    cache = model.new_cache() if use_cache else None
+    if use_cache and cache is None:
+        cache = model.new_cache()
     seq = prefix
     pending = prefix  # tokens not yet fed to the model (cache mode)
     out = []
@@ -106,9 +112,11 @@ def first_free_logprobs(
     prefix: torch.Tensor,
     template: Sequence[Slot],
     words: torch.Tensor | None = None,
+    cache: KVCache | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, int]:
     """The log-probabilities [B, hi - lo] of every id of the first free slot of ``template``
-    after ``prefix`` [B, P] (for Go, the move code z^1), within the slot's range.
+    after ``prefix`` [B, P] (for Go, the move code z^1), within the slot's range. An empty
+    ``cache`` given is left holding the prefix and the forced slots.
 
     Returns ``forced`` (the ids of the template's forced slots before it), the log-probabilities,
     and the free slot's index j in ``template``."""
@@ -120,7 +128,7 @@ def first_free_logprobs(
     forced = torch.tensor([s.forced for s in template[:j]], dtype=torch.long, device=prefix.device)
     ctx = torch.cat([prefix, forced.expand(b, -1)], dim=1)
     logp = torch.log_softmax(
-        model.logits(model(ctx, words=words)[:, -1], slot.lo, slot.hi).float(), -1
+        model.logits(model(ctx, cache=cache, words=words)[:, -1], slot.lo, slot.hi).float(), -1
     )
     return forced, logp, j
 
@@ -132,14 +140,18 @@ def branch_first_free(
     template: Sequence[Slot],
     k: int,
     words: torch.Tensor | None = None,
+    cache: KVCache | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, int]:
     """The ``k`` most likely ids of the first free slot of ``template`` after ``prefix`` [B, P].
 
     Returns ``head`` [B * k, j + 1] (the forced slots before it, then its id: row ``b * k + i``
     is row b's i-th most likely id), ``logprob`` [B, k] of those ids within the slot's range, and
     the number of template slots ``head`` fills (j + 1): continue with ``template[j + 1:]``
-    after ``cat(prefix.repeat_interleave(k, 0), head)``."""
-    forced, logp, j = first_free_logprobs(model, prefix, template, words)
+    after ``cat(prefix.repeat_interleave(k, 0), head)``. With an empty ``cache`` given, it is
+    left holding every row's prefix and forced slots ``k`` times (B * k rows), so the
+    continuation is ``generate(..., head[:, -1:], template[j + 1:], cache=cache)``: the k
+    branches share one forward pass over the prefix."""
+    forced, logp, j = first_free_logprobs(model, prefix, template, words, cache)
     if not 1 <= k <= logp.shape[-1]:
         raise ValueError(f"branch k must be in 1..{logp.shape[-1]} (ids of the slot), got {k}")
     b = prefix.shape[0]
@@ -147,6 +159,8 @@ def branch_first_free(
     head = torch.cat(
         [forced.expand(b * k, -1), (top.indices.reshape(-1, 1) + template[j].lo)], dim=1
     )
+    if cache is not None:
+        cache.repeat_interleave(k)
     return head, top.values, j + 1
 
 
@@ -183,6 +197,7 @@ def _generate_drafted(
     template: Sequence[Slot],
     draft: torch.Tensor,
     words: torch.Tensor | None,
+    cache: KVCache | None = None,
 ) -> torch.Tensor:
     """Greedy decoding that checks ``draft`` in blocks (see :func:`generate`)."""
     n = len(template)
@@ -192,7 +207,7 @@ def _generate_drafted(
     for j, slot in enumerate(template):  # forced specials are always right
         if slot.forced is not None:
             guess[:, j] = slot.forced
-    cache = model.new_cache()
+    cache = model.new_cache() if cache is None else cache
     out = torch.empty_like(guess)
     nxt = model(prefix, cache=cache, words=words)[:, -1]  # predicts slot m
     m = 0  # slots 0..m-1 are final and in the cache

@@ -114,6 +114,13 @@ class KVCache:
         self.v[layer][:, :, self.pos : end] = v
         return self.k[layer][:, :, :end], self.v[layer][:, :, :end]
 
+    def repeat_interleave(self, k: int) -> KVCache:
+        """Each row's keys and values ``k`` times in a row (row b -> rows b*k .. b*k+k-1), in
+        place: ``k`` continuations of one prefix share its forward pass (branching on z^1)."""
+        self.k = [None if t is None else t.repeat_interleave(k, 0) for t in self.k]
+        self.v = [None if t is None else t.repeat_interleave(k, 0) for t in self.v]
+        return self
+
 
 CPU_ATTENTION = ("fp32", "bf16")
 

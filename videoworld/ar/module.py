@@ -306,14 +306,17 @@ class ARModule(L.LightningModule):
             speculative = tokens_xt.shape[0] * max(branch, 1) <= SPECULATIVE_MAX_ROWS
         greedy_cached = speculative and temperature <= 0 and use_cache  # where a guess is used
         draft = self.layout.draft(tokens_xt.to(self.device)) if greedy_cached else None
-        template, head, logprob = self.template, None, None
+        template, head, logprob, cache = self.template, None, None, None
         if branch > 0:
             if temperature > 0:
                 raise ValueError(
                     "branch enumerates z^1 and decodes the rest greedily: temperature 0"
                 )
-            head, logprob, filled = branch_first_free(self.net, prefix, template, branch)
-            prefix = torch.cat([prefix.repeat_interleave(branch, 0), head], dim=1)
+            cache = self.net.new_cache() if use_cache else None  # the branches share x_t's pass
+            net = self.net
+            head, logprob, filled = branch_first_free(net, prefix, template, branch, None, cache)
+            rows = [head[:, -1:]] if use_cache else [prefix.repeat_interleave(branch, 0), head]
+            prefix = torch.cat(rows, dim=1)  # with the cache only z^1 is new
             template = template[filled:]
             if draft is not None:  # each branch's guess for the slots after its head
                 draft = draft.repeat_interleave(branch, 0)[:, filled:]
@@ -326,6 +329,7 @@ class ARModule(L.LightningModule):
             use_cache,
             generator,
             draft,
+            cache,
         )
         if head is not None:
             out = torch.cat([head, out], dim=1)
