@@ -9,7 +9,14 @@ import torch.nn.functional as F
 
 import videoworld.ar.generate as generate_module
 from videoworld.ar.config import LayoutConfig, OptimConfig
-from videoworld.ar.generate import Sampling, _greedy, _greedy_run, branch_first_free, generate
+from videoworld.ar.generate import (
+    Sampling,
+    _greedy,
+    _greedy_run,
+    branch_first_free,
+    generate,
+    generate_branched,
+)
 from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.module import ARModule
 from videoworld.ar.vocab import (
@@ -180,17 +187,15 @@ def test_branch_first_free_enumerates_the_top_codes():
         branch_first_free(net, prefix, template, k=11)
 
     # the branches sharing one pass over the prefix: its cache repeated per branch gives the
-    # same ids as feeding each branch its own copy of the prefix, greedy and checked alike
+    # ids of the branches fed their own copy of the prefix, greedy and checked alike
     cache = net.new_cache()
     shared_head, shared_logp, _ = branch_first_free(net, prefix, template, k=4, cache=cache)
     assert torch.equal(shared_head, head) and torch.equal(shared_logp, logp)
     assert cache.pos == prefix.shape[1] + filled - 1 and cache.k[0].shape[0] == 12
-    draft = layout.draft(boards.view(3, 2, 2)).repeat_interleave(4, 0)[:, filled:]
-    for guess in (None, draft):  # greedy, and x_t's tokens checked as the next frame's
-        cache = net.new_cache()
-        branch_first_free(net, prefix, template, k=4, cache=cache)
-        shared = generate(net, head[:, -1:], template[filled:], draft=guess, cache=cache)
-        assert torch.equal(shared, rest)
+    draft = layout.draft(boards.view(3, 2, 2))  # x_t's tokens checked as the next frame's
+    for use_cache, guess in ((True, None), (True, draft), (False, None)):
+        ids, ids_logp = generate_branched(net, prefix, template, 4, use_cache, guess)
+        assert torch.equal(ids, torch.cat([head, rest], 1)) and torch.equal(ids_logp, logp)
     with pytest.raises(ValueError, match="use_cache=False"):
         generate(net, head[:, -1:], template[filled:], use_cache=False, cache=net.new_cache())
 

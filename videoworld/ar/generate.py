@@ -18,7 +18,8 @@ row*, not one per disagreement anywhere in the batch.
 
 :func:`branch_first_free` enumerates instead of sampling: it takes the k most likely ids of the
 first free slot (for Go, the first code z^1, which names the move) with their log-probabilities,
-and the rest is then decoded greedily once per branch.
+and :func:`generate_branched` then decodes the rest greedily once per branch. The branches share
+one forward pass over the prefix: its KV cache is repeated once per branch.
 """
 
 from __future__ import annotations
@@ -162,6 +163,30 @@ def branch_first_free(
     if cache is not None:
         cache.repeat_interleave(k)
     return head, top.values, j + 1
+
+
+@torch.inference_mode()
+def generate_branched(
+    model: Transformer,
+    prefix: torch.Tensor,
+    template: Sequence[Slot],
+    k: int,
+    use_cache: bool = True,
+    draft: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The ``k`` most likely ids of the first free slot (:func:`branch_first_free`), each
+    continued greedily -> ids [B * k, len(template)] (row ``b * k + i``: row b's i-th branch) and
+    their ``logprob`` [B, k]. With the cache the branches share one forward pass over
+    ``prefix``; ``draft`` [B, len(template)] is each row's guess, checked in every branch."""
+    cache = model.new_cache() if use_cache else None
+    head, logprob, filled = branch_first_free(model, prefix, template, k, None, cache)
+    feed = [head[:, -1:]] if use_cache else [prefix.repeat_interleave(k, 0), head]
+    if draft is not None:
+        draft = draft.repeat_interleave(k, 0)[:, filled:]
+    rest = generate(
+        model, torch.cat(feed, 1), template[filled:], use_cache=use_cache, draft=draft, cache=cache
+    )
+    return torch.cat([head, rest], dim=1), logprob
 
 
 def _greedy(model: Transformer, hidden: torch.Tensor, slot: Slot) -> torch.Tensor:

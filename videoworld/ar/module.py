@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from einops import rearrange, reduce
 
 from videoworld.ar.config import DOMAINS, LayoutConfig, OptimConfig, as_dataclass, check_history
-from videoworld.ar.generate import Sampling, branch_first_free, generate
+from videoworld.ar.generate import Sampling, generate, generate_branched
 from videoworld.ar.model import Transformer, TransformerConfig
 from videoworld.ar.tokenizer import load_frozen_tokenizer
 from videoworld.ar.vocab import (
@@ -306,33 +306,20 @@ class ARModule(L.LightningModule):
             speculative = tokens_xt.shape[0] * max(branch, 1) <= SPECULATIVE_MAX_ROWS
         greedy_cached = speculative and temperature <= 0 and use_cache  # where a guess is used
         draft = self.layout.draft(tokens_xt.to(self.device)) if greedy_cached else None
-        template, head, logprob, cache = self.template, None, None, None
+        logprob = None
         if branch > 0:
             if temperature > 0:
                 raise ValueError(
                     "branch enumerates z^1 and decodes the rest greedily: temperature 0"
                 )
-            cache = self.net.new_cache() if use_cache else None  # the branches share x_t's pass
-            net = self.net
-            head, logprob, filled = branch_first_free(net, prefix, template, branch, None, cache)
-            rows = [head[:, -1:]] if use_cache else [prefix.repeat_interleave(branch, 0), head]
-            prefix = torch.cat(rows, dim=1)  # with the cache only z^1 is new
-            template = template[filled:]
-            if draft is not None:  # each branch's guess for the slots after its head
-                draft = draft.repeat_interleave(branch, 0)[:, filled:]
-        out = generate(
-            self.net,
-            prefix,
-            template,
-            Sampling(temperature, top_k),
-            None,
-            use_cache,
-            generator,
-            draft,
-            cache,
-        )
-        if head is not None:
-            out = torch.cat([head, out], dim=1)
+            out, logprob = generate_branched(
+                self.net, prefix, self.template, branch, use_cache, draft
+            )
+        else:
+            sampling = Sampling(temperature, top_k)
+            out = generate(
+                self.net, prefix, self.template, sampling, None, use_cache, generator, draft
+            )
         res = self.layout.split_generated(out)
         if logprob is not None:
             res["branch_logprob"] = logprob
