@@ -48,7 +48,8 @@ model:
     # Against random (main job's checkpoints, `benchmarks/go_choice.py random`): 0 of 10 wins
     # with it at max_retries 8, 0 of 10 with max_retries 81 alone, 7 of 20 with both (the agent
     # then passes only when no legal non-eye move is left). Session 37, the same setting: 7 of 20
-    # for session 34's main job, 29 of 40 with session 36's AR trained 4x longer.
+    # for session 34's main job, 29 of 40 with session 36's AR trained 4x longer (33 of 40 with
+    # branch 4 too).
     eye_guard: false
     # symmetries (session 18): average each move's probabilities over the first n of the board's
     # 8 symmetries (the frame turned in pixels, each copy through AR and IDM, mapped back; a
