@@ -1,9 +1,14 @@
 """Go AR diagnostic: teacher-forced accuracy per code step h (z^1 is the move) on val and train
 batches, how cleanly the LDM's first code names the move in the train shards (``--purity``), and
-what copying x_t as x_{t+1} scores on the val tokens (``--copy``: the baseline of the next frame).
+what copying x_t as x_{t+1} scores on the val tokens (``--copy``: the baseline of the next frame),
+and the AR's distribution over z^1 read as a policy on val clips (``--policy``: top-1 / top-5,
+how often its most likely code is a pass code against how often the clip's code is one, the
+mean probability on pass codes, the median rank of the clip's code). A pass code is a z^1 whose
+most common move in the train shards is a pass.
 
     .venv/bin/python -m benchmarks.ar_codes --ckpt runs/go/ar/checkpoints/best.ckpt --batches 8
     .venv/bin/python -m benchmarks.ar_codes --copy
+    .venv/bin/python -m benchmarks.ar_codes --ckpt runs/go/ar/checkpoints/best.ckpt --policy
 
 The move labels (``meta.json``) are read here, by a diagnostic, never by the AR stage.
 """
@@ -22,6 +27,7 @@ import webdataset as wds
 from benchmarks.ar_common import load_trained
 from videoworld.ar.data import ARData
 from videoworld.ar.module import ARModule
+from videoworld.ar.vocab import CODE
 from videoworld.data.shards import decode_member, first_members, list_shards
 
 
@@ -52,9 +58,8 @@ def copy_baseline(tokens_dir: Path) -> dict[str, float]:
     }
 
 
-def code_purity(data_dir: Path) -> dict[str, float]:
-    """Share of train clips whose z^1 is its move's most common code, and whose move is its
-    code's most common move."""
+def moves_by_code(data_dir: Path) -> tuple[dict[int, Counter], dict[str, Counter]]:
+    """The train clips' moves per z^1 id, and z^1 ids per move (a pass is ``"pass"``)."""
     codes, moves = {}, {}
     for kind, member in (("codes", "codes.npy"), ("frames", "meta.json")):
         for shard in list_shards(data_dir / kind / "train"):
@@ -62,21 +67,54 @@ def code_purity(data_dir: Path) -> dict[str, float]:
                 if kind == "codes":
                     codes[s["__key__"]] = int(decode_member(member, s[member])[0])
                 else:
-                    moves[s["__key__"]] = json.loads(s[member])["moves"][0]
-    keys = [k for k in codes if k in moves]
-    by_move, by_code = defaultdict(Counter), defaultdict(Counter)
-    for k in keys:
+                    moves[s["__key__"]] = str(json.loads(s[member])["moves"][0])
+    by_code, by_move = defaultdict(Counter), defaultdict(Counter)
+    for k in codes.keys() & moves.keys():
         by_move[moves[k]][codes[k]] += 1
         by_code[codes[k]][moves[k]] += 1
+    return by_code, by_move
+
+
+def code_purity(data_dir: Path) -> dict[str, float]:
+    """Share of train clips whose z^1 is its move's most common code, and whose move is its
+    code's most common move."""
+    by_code, by_move = moves_by_code(data_dir)
+    clips = sum(sum(c.values()) for c in by_code.values())
 
     def top_share(table: dict) -> float:
-        return sum(c.most_common(1)[0][1] for c in table.values()) / max(len(keys), 1)
+        return sum(c.most_common(1)[0][1] for c in table.values()) / max(clips, 1)
 
     return {
-        "clips": len(keys),
+        "clips": clips,
         "code_given_move": top_share(by_move),
         "move_given_code": top_share(by_code),
     }
+
+
+@torch.no_grad()
+def z1_policy(module: ARModule, loader, batches: int, pass_codes: list[int]) -> dict[str, float]:
+    """The AR's teacher-forced distribution over z^1 (given x_t) on the first ``batches``
+    batches, read as a policy over move codes."""
+    lo, hi = module.vocab.range(CODE)
+    pos = module.target_pos[CODE][0]  # the target after x_t's <act_start>: z^1
+    passes = torch.tensor(pass_codes, dtype=torch.long)
+    n, sums, ranks = 0, Counter(), []
+    for i, batch in enumerate(loader):
+        if i >= batches:
+            break
+        ids, words = module.sequence(batch)
+        hidden = module.net(ids[:, :-1], words=words)
+        logp = torch.log_softmax(module.net.logits(hidden[:, pos], lo, hi).float(), -1)
+        tgt = ids[:, 1:][:, pos] - lo
+        n += len(tgt)
+        sums["top1"] += int((logp.argmax(-1) == tgt).sum())
+        sums["top5"] += int((logp.topk(5).indices == tgt[:, None]).any(-1).sum())
+        sums["argmax_pass"] += int(torch.isin(logp.argmax(-1), passes).sum())
+        sums["clip_pass"] += int(torch.isin(tgt, passes).sum())
+        sums["pass_mass"] += float(logp.exp()[:, passes].sum())
+        ranks += (logp > logp.gather(1, tgt[:, None])).sum(-1).tolist()
+    out = {k: v / max(n, 1) for k, v in sums.items()}
+    return out | {"clips": n, "median_rank": float(np.median(ranks)) if ranks else float("nan")}
 
 
 def main() -> None:
@@ -87,6 +125,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--purity", action="store_true", help="also read the train shards' codes")
     parser.add_argument("--copy", action="store_true", help="the copy-x_t baseline on val tokens")
+    parser.add_argument("--policy", action="store_true", help="z^1 as a policy on val (--ckpt)")
     args = parser.parse_args()
     if args.copy:
         print(json.dumps({"copy_baseline_val": copy_baseline(args.data / "tokens" / "val")}))
@@ -101,10 +140,17 @@ def main() -> None:
                 f"{split}: teacher-forced code accuracy per step h=1..{len(acc)} (%): "
                 f"{steps} ({n} clips)"
             )
+        if args.policy:
+            by_code, _ = moves_by_code(args.data)
+            passes = [c for c, moves in by_code.items() if moves.most_common(1)[0][0] == "pass"]
+            policy = z1_policy(module, data.val_dataloader(), args.batches, passes)
+            print(json.dumps({"z1_policy_val": policy, "pass_codes": sorted(passes)}))
     if args.purity:
         print(json.dumps(code_purity(args.data)))
     if not (args.copy or args.ckpt or args.purity):
         parser.error("nothing to do: give --ckpt, --purity and/or --copy")
+    if args.policy and args.ckpt is None:
+        parser.error("--policy reads an AR: give --ckpt (e.g. runs/go/ar/checkpoints/best.ckpt)")
 
 
 if __name__ == "__main__":

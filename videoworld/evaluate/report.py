@@ -96,6 +96,25 @@ def _p(value: float) -> str:
     return "p < 0.001" if value < 0.001 else f"p = {value:.3f}"
 
 
+def _pts(value: float) -> str:
+    """Signed points to one decimal, or two where one decimal would print a bound that is not
+    0 as 0.0 (so ``[+0.01, +1.1]`` does not read as an interval that touches 0)."""
+    return f"{value:+.2f}" if value != 0 and round(value, 1) == 0 else f"{value:+.1f}"
+
+
+def _tests_disagree(claim: dict, excludes: bool) -> str:
+    """A sentence where Newcombe's interval and McNemar's exact test tell the claim apart
+    differently at the 5% level (they can, with few discordant positions), else ``""``."""
+    if excludes == (claim["p_value"] < 0.05):
+        return ""
+    discordant = claim["a_only"] + claim["b_only"]
+    verdict = "does not reject" if excludes else "rejects"
+    return (
+        f" McNemar's exact test {verdict} equal rates at the 5% level, so with {discordant} "
+        "discordant positions the two tests disagree: read the difference as uncertain."
+    )
+
+
 def resigned(arena: dict) -> str:
     """``"2 games ended by resignation (gnugo-l1 resigned 1, ...)"`` from the arena summary: a
     resignation is a loss and counts as the opponent's win, so the report says who resigned."""
@@ -114,13 +133,14 @@ def claim_lines(results: dict) -> list[str]:
     pairs = results.get("arena", {}).get("pairs", {})
     lines = ["## The central claim and the floors", ""]
     if claim:
-        sign = "excludes" if claim["lo_pct"] > 0 or claim["hi_pct"] < 0 else "includes"
+        excludes = claim["lo_pct"] > 0 or claim["hi_pct"] < 0
         lines += [
             f"VideoWorld minus video-only in Best-Action Acc: **{claim['diff_pct']:+.1f} points** "
-            f"(95% interval [{claim['lo_pct']:+.1f}, {claim['hi_pct']:+.1f}] over the "
+            f"(95% interval [{_pts(claim['lo_pct'])}, {_pts(claim['hi_pct'])}] over the "
             f"{claim['positions']} test positions both agents saw; only VideoWorld found the best "
             f"move on {claim['a_only']} of them, only video-only on {claim['b_only']}; McNemar's "
-            f"exact {_p(claim['p_value'])}). The interval {sign} 0. It covers the test "
+            f"exact {_p(claim['p_value'])}). The interval {'excludes' if excludes else 'includes'}"
+            f" 0.{_tests_disagree(claim, excludes)} It covers the test "
             "positions for these checkpoints only: retraining a stage with another seed moves "
             "the figures as well.",
             "",
