@@ -140,7 +140,7 @@ def claim_lines(results: dict) -> list[str]:
             f"{claim['positions']} test positions both agents saw; only VideoWorld found the best "
             f"move on {claim['a_only']} of them, only video-only on {claim['b_only']}; McNemar's "
             f"exact {_p(claim['p_value'])}). The interval {'excludes' if excludes else 'includes'}"
-            f" 0.{_tests_disagree(claim, excludes)} It covers the test "
+            f" 0.{_tests_disagree(claim, excludes)} The interval covers the test "
             "positions for these checkpoints only: retraining a stage with another seed moves "
             "the figures as well.",
             "",
