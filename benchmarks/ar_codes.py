@@ -127,6 +127,8 @@ def main() -> None:
     parser.add_argument("--copy", action="store_true", help="the copy-x_t baseline on val tokens")
     parser.add_argument("--policy", action="store_true", help="z^1 as a policy on val (--ckpt)")
     args = parser.parse_args()
+    if args.policy and args.ckpt is None:
+        parser.error("--policy reads an AR: give --ckpt (e.g. runs/go/ar/checkpoints/best.ckpt)")
     if args.copy:
         print(json.dumps({"copy_baseline_val": copy_baseline(args.data / "tokens" / "val")}))
     if args.ckpt is not None:
@@ -149,8 +151,6 @@ def main() -> None:
         print(json.dumps(code_purity(args.data)))
     if not (args.copy or args.ckpt or args.purity):
         parser.error("nothing to do: give --ckpt, --purity and/or --copy")
-    if args.policy and args.ckpt is None:
-        parser.error("--policy reads an AR: give --ckpt (e.g. runs/go/ar/checkpoints/best.ckpt)")
 
 
 if __name__ == "__main__":
