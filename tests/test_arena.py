@@ -161,7 +161,7 @@ def test_report_states_the_claim_and_each_floor():
     results["arena"]["pairs"]["videoworld vs random"].update(wins=10.0, win_rate=1.0)
     results["claim"] = paired_difference(*_hits([(True, False, 30), (False, False, 70)]))
     text = "\n".join(claim_lines(results))
-    assert "**not met**" not in text and "The interval excludes 0. The interval covers" in text
+    assert "**not met**" not in text and "The interval excludes 0. It covers" in text
     assert "McNemar's exact p < 0.001" in text and "disagree" not in text
     # 4 positions only VideoWorld found, none only video-only (session 38's 72-px chain):
     # Newcombe's lower bound is just above 0, McNemar's exact p = 0.125; the report says both
@@ -170,7 +170,8 @@ def test_report_states_the_claim_and_each_floor():
     assert "95% interval [+0.01, +1.1]" in text and "McNemar's exact p = 0.125" in text
     assert (
         "The interval excludes 0. McNemar's exact test does not reject equal rates at the 5% "
-        "level, so with 4 discordant positions the two tests disagree" in text
+        "level, so with 4 discordant positions the two tests disagree: read the difference as "
+        "uncertain. The interval covers" in text
     )
     assert claim_lines({}) == []
 

@@ -134,13 +134,14 @@ def claim_lines(results: dict) -> list[str]:
     lines = ["## The central claim and the floors", ""]
     if claim:
         excludes = claim["lo_pct"] > 0 or claim["hi_pct"] < 0
+        disagree = _tests_disagree(claim, excludes)
         lines += [
             f"VideoWorld minus video-only in Best-Action Acc: **{claim['diff_pct']:+.1f} points** "
             f"(95% interval [{_pts(claim['lo_pct'])}, {_pts(claim['hi_pct'])}] over the "
             f"{claim['positions']} test positions both agents saw; only VideoWorld found the best "
             f"move on {claim['a_only']} of them, only video-only on {claim['b_only']}; McNemar's "
             f"exact {_p(claim['p_value'])}). The interval {'excludes' if excludes else 'includes'}"
-            f" 0.{_tests_disagree(claim, excludes)} The interval covers the test "
+            f" 0.{disagree} {'The interval' if disagree else 'It'} covers the test "
             "positions for these checkpoints only: retraining a stage with another seed moves "
             "the figures as well.",
             "",
