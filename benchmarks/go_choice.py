@@ -73,7 +73,8 @@ def offline(positions: int, agents: list[str], threads: int, data_dir: Path) -> 
             for i, (board, meta) in enumerate(zip(boards, batch["meta"])):
                 move = class_to_move(int(out["logits"][i].argmax()), board.size)
                 legal = None if first_legal is None else bool(first_legal[i])
-                scores[spec].add(board, move, meta["oracle"], played[i], legal=legal)
+                chosen, _ = agent.decide(board, out, i, frames[i : i + 1, 0])
+                scores[spec].add(board, move, meta["oracle"], played[i], legal=legal, chosen=chosen)
                 if legal is False:
                     causes[spec]["the most likely code is no legal move's"] += 1
                     continue

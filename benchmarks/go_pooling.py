@@ -8,7 +8,8 @@ log-probabilities) and ``vote`` (each copy's first move, ties broken by the mean
 first try, Best-Action Acc (also on stones), Action-Value and pass share per agent and rule,
 the claim (VideoWorld minus video-only) per rule, and, for VideoWorld's ``mean``, every illegal
 first proposal: the point, whose stone is there and how many plies ago it was played, the three
-most likely moves. Run after ``make all`` (``configs/eval.yaml``'s checkpoints, ``$VW_RUNS``)::
+most likely moves. Every figure here is of the first proposals (no retries: the eval's
+``best_action_first_pct``). Run after ``make all`` (``configs/eval.yaml``'s checkpoints, ``$VW_RUNS``)::
 
     .venv/bin/python -m benchmarks.go_pooling --threads 2
 """

@@ -20,6 +20,9 @@ model:
     video_only_ckpt: "${oc.env:VW_RUNS,runs}/go/ar_video_only/checkpoints/best.ckpt"
     idm_ckpt: "${oc.env:VW_RUNS,runs}/go/idm/checkpoints/best.ckpt"
     ldm_ckpt: "${oc.env:VW_RUNS,runs}/go/ldm/checkpoints/best.ckpt"
+    # Offline, Best-Action and Action-Value score the move the agent plays (its retries
+    # included); the figures quoted below, from sessions before 39, are of its first proposal
+    # (`best_action_first_pct` in eval.json), pass included.
     # mover: idm (the paper's IDM on the generated frame and codes), reader (the release's pixel
     # reader) or likelihood (session 30: every legal move ranked by the AR's log P(z^1) of its
     # move code, named by the frozen LDM from the frame after the move; VideoWorld only, no

@@ -97,6 +97,28 @@ def test_pooled_retries_are_the_next_most_likely_moves_without_sampling(branch, 
     assert agent.calls == [(1, 0.0)]
 
 
+def test_decide_on_a_batch_row_plays_what_choose_plays():
+    """The offline metrics score :meth:`decide` on the batch's proposal: a pooled first pass is
+    resampled to the next legal stone, as :meth:`choose` does in a game; sampled retries need the
+    position's frame and say so."""
+    agent = ScriptedAgent([], max_retries=3, resample_pass=True)
+    agent.symmetries = 8
+    logits = torch.full((2, PASS + 1), -10.0)
+    for row, ranked in enumerate([[None, (4, 4), (3, 3)], [(2, 2), None]]):
+        for rank, move in enumerate(ranked):
+            logits[row, move_to_class(move)] = -float(rank)
+    out = {"logits": logits}
+    agent.propose = lambda frames, temperature=0.0, top_k=0: {"logits": logits[:1]}
+    board = board_with_stone()
+    move, stats = agent.decide(board, out, 0)
+    assert move == (3, 3) and stats["first_try_pass"] and stats["retries"] == 2
+    assert agent.choose(board)[0] == (3, 3)
+    assert agent.decide(board, out, 1)[0] == (2, 2)
+    sampled = ScriptedAgent([], max_retries=3, resample_pass=True)
+    with pytest.raises(ValueError, match="pass frame"):
+        sampled.decide(board, out, 0)
+
+
 def board_with_eye() -> Board:
     """Black to move, with a single-point eye of its own at the corner (0, 0)."""
     board = Board(9)

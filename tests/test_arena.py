@@ -141,6 +141,29 @@ def test_move_scores_keep_each_positions_hit_under_its_key():
     assert out["best_action_stone_pct"] == pytest.approx(100 / 3)
 
 
+def test_move_scores_judge_the_chosen_move_and_keep_the_first_proposal():
+    """Best-Action Acc and Action-Value score the move the agent plays; the legal rate, the
+    pass rate and the first proposal's Best-Action Acc its first proposal."""
+    from videoworld.evaluate.go_metrics import MoveScores
+
+    board = Board(9)
+    board.play((4, 4))  # White to move: (4, 4) is occupied
+    best = to_vertex((2, 3))
+    oracle = {"best": best, "top_moves": [[best, 10.0], [to_vertex((3, 3)), 5.0]]}
+    scores = MoveScores()
+    scores.add(board, None, oracle, key="pass", chosen=(2, 3))  # a pass resampled to the best
+    scores.add(board, (4, 4), oracle, key="occupied", chosen=(3, 3))  # illegal, then a retry
+    scores.add(board, (2, 3), oracle, key="first")  # played as proposed
+    scores.add(board, (2, 3), oracle, key="lost", chosen=None)  # proposed, then passed
+    out = scores.as_dict()
+    assert out["legal_pct"] == 75.0 and out["pass_pct"] == 25.0
+    assert out["best_action_acc_pct"] == 50.0 and out["best_action_first_pct"] == 50.0
+    assert out["action_value_pct"] == pytest.approx(100 * (1 + 0.5 + 1 + 0) / 4)
+    assert out["action_value_first_pct"] == pytest.approx(100 * (0 + 0 + 1 + 1) / 4)
+    assert scores.hits == {"pass": True, "occupied": False, "first": True, "lost": False}
+    assert scores.first_hits == {"pass": False, "occupied": False, "first": True, "lost": True}
+
+
 def test_report_states_the_claim_and_each_floor():
     from videoworld.evaluate.go_metrics import paired_difference
     from videoworld.evaluate.report import claim_lines
@@ -173,6 +196,11 @@ def test_report_states_the_claim_and_each_floor():
         "level, so with 4 discordant positions the two tests disagree: read the difference as "
         "uncertain. The interval covers" in text
     )
+    assert "On the first proposals" not in text  # no first-proposal claim given
+    results["claim_first"] = paired_difference(*_hits([(False, True, 15), (False, False, 706)]))
+    text = "\n".join(claim_lines(results))
+    first = "On the first proposals (the model's most likely move, pass included, before any retry)"
+    assert f"{first} the difference is -2.1 points ([" in text and "p < 0.001)." in text
     assert claim_lines({}) == []
 
 

@@ -70,7 +70,7 @@ def test_candidates_follow_the_code_ranks_within_max_retries():
 
 
 class Agent:
-    """What :func:`choose_likelihood` reads of an agent (the AR and LDM are scripted away)."""
+    """What :func:`decide_likelihood` reads of an agent (the AR and LDM are scripted away)."""
 
     ar = ldm = tokenizer = device = None
 
@@ -91,17 +91,12 @@ class Agent:
         ({(2, 2): 9}, 8, True, None, True, 0),  # beyond max_retries: pass
     ],
 )
-def test_choose_takes_the_first_legal_stone_in_code_order(
-    monkeypatch, ranks, max_retries, resample_pass, move, illegal, retries
+def test_decide_takes_the_first_legal_stone_in_code_order(
+    ranks, max_retries, resample_pass, move, illegal, retries
 ):
     board = board_with_capture()
-    monkeypatch.setattr(
-        likelihood,
-        "move_code_scores",
-        lambda ar, ldm, frames, boards, tokens=None: [scores_for(board, ranks)],
-    )
-    frame = torch.zeros(1, 3, 64, 64, dtype=torch.uint8)
-    chosen, stats = likelihood.choose_likelihood(Agent(max_retries, resample_pass), board, frame)
+    agent = Agent(max_retries, resample_pass)
+    chosen, stats = likelihood.decide_likelihood(agent, board, scores_for(board, ranks))
     assert chosen == move and stats["first_try_illegal"] == illegal
     if chosen is not None:
         assert stats["retries"] == retries

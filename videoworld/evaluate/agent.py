@@ -268,13 +268,28 @@ class VideoWorldAgent:
         """A legal move for the side to move (pass after ``max_retries`` failed candidates)."""
         start = time.perf_counter()
         frame = self.render(board)
-        if self.mover == "likelihood":
-            from videoworld.evaluate.likelihood import choose_likelihood
+        if self.mover == "likelihood":  # it ranks the legal moves: no frame is generated
+            from videoworld.evaluate.likelihood import propose_likelihood
 
-            move, stats = choose_likelihood(self, board, frame)
-            stats["ms"] = (time.perf_counter() - start) * 1e3
-            return move, stats
-        logits = self.propose(frame)["logits"][0]
+            out = propose_likelihood(self, frame, [board], generate=False)
+        else:
+            out = self.propose(frame)
+        move, stats = self.decide(board, out, 0, frame)
+        stats["ms"] = (time.perf_counter() - start) * 1e3
+        return move, stats
+
+    def decide(
+        self, board: Board, out: dict[str, Any], i: int = 0, frame: torch.Tensor | None = None
+    ) -> tuple[Move, dict[str, Any]]:
+        """The move :meth:`choose` plays for row ``i`` of :meth:`propose`'s output ``out``: its
+        first proposal, or after an illegal one (or a pass, with ``resample_pass``) the next
+        candidates, then a pass. ``frame`` (row i's frame, [1, 3, S, S]) is needed only where
+        the candidates are new samples (no ensemble); the offline metrics score this move."""
+        if self.mover == "likelihood":
+            from videoworld.evaluate.likelihood import decide_likelihood
+
+            return decide_likelihood(self, board, out["scores"][i])
+        logits = out["logits"][i]
         first = class_to_move(int(logits.argmax()), board.size)
         stats = {
             "first_try_illegal": first is not None and not board.is_legal(first),
@@ -287,18 +302,19 @@ class VideoWorldAgent:
             if pooled:  # the pooled distribution's next most likely moves
                 ranked = logits.argsort(descending=True)[1 : 1 + self.max_retries].tolist()
             else:
+                if frame is None:
+                    raise ValueError("sampled retries need the position's frame: pass frame")
                 batch = frame.expand(self.max_retries, -1, -1, -1)
                 sampled = self.propose(batch, self.retry_temperature, self.retry_top_k)["logits"]
                 ranked = sampled.argmax(-1).tolist()
-            for i, idx in enumerate(ranked):
-                stats["retries"] = i + 1
+            for k, idx in enumerate(ranked):
+                stats["retries"] = k + 1
                 cand = class_to_move(idx, board.size)
                 if cand is None and not self.resample_pass:
                     break
                 move = self._accept(cand, board)
                 if move is not None:
                     break
-        stats["ms"] = (time.perf_counter() - start) * 1e3
         return move, stats
 
     def _accept(self, move: Move, board: Board) -> Move:

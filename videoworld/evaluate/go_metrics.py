@@ -1,24 +1,28 @@
 """Offline Go metrics against the stored oracle labels (paper Sec. 5.1, Table 1).
 
 - Legal rate: share of first-try proposals that are legal moves.
-- Best-Action Acc: share of positions where the move equals the oracle's best move (GNU Go
-  level 10's ``reg_genmove``; the paper's oracle is KataGo-9d). Where the game is over the best
-  move is a pass, and an agent that always passes scores on those positions, so Best-Action
-  Acc on stones is also given: over the positions whose best move is a stone.
-- Game move: share of positions where the move equals the one played in the game (read off the
-  true next frame by the pixel reader): issue 7's IDM accuracy given the AR's generated frame
-  and codes, the closed-loop counterpart of the IDM's accuracy given the true next frame.
-- Pass: share of proposals that are a pass (the agent's failure mode when the AR copies the
-  board).
+- Best-Action Acc: share of positions where the chosen move (the one the agent plays, after its
+  retries: see :class:`MoveScores`) equals the oracle's best move (GNU Go level 10's
+  ``reg_genmove``; the paper's oracle is KataGo-9d). Where the game is over the best move is a
+  pass, and an agent that always passes scores on those positions, so Best-Action Acc on stones
+  is also given: over the positions whose best move is a stone.
 - Action-Value: the oracle's value of the chosen move divided by the value of its best move
   (GNU Go's ``top_moves`` values; 0 when the move is not among them). The paper uses KataGo's
   policy prior instead; where the best move has no positive value (late endgame) the ratio is 1
   for the best move and 0 otherwise.
+- Best-Action Acc and Action-Value of the first proposal: the same for the model's most likely
+  move before any retry (the figures the reports gave before session 39).
+- Game move: share of positions where the first proposal equals the move played in the game
+  (read off the true next frame by the pixel reader): issue 7's IDM accuracy given the AR's
+  generated frame and codes, the closed-loop counterpart of its accuracy given the true frame.
+- Pass: share of first proposals that are a pass (the agent's failure mode when the AR copies
+  the board; with ``resample_pass`` the agent then plays its next candidate).
 
 The paper's central claim, reproduced small (Table 1: VideoWorld against the video-only
 transformer), is the difference of two agents' Best-Action Acc on the same positions:
 :func:`paired_difference` gives it with a 95% interval and McNemar's exact test, both over the
-positions where exactly one of the two agents found the best move.
+positions where exactly one of the two agents found the best move. The claim is taken on the
+chosen moves; the first proposals' difference is given beside it.
 """
 
 from __future__ import annotations
@@ -58,20 +62,33 @@ def action_value(move: Move, oracle: dict) -> float:
     return max(0.0, top.get(chosen, 0.0)) / best_value
 
 
+#: ``MoveScores.add``'s default ``chosen``: the agent plays its first proposal
+FIRST = "first"
+
+
 @dataclass
 class MoveScores:
-    """Running sums of the three offline metrics for one agent."""
+    """Running sums of the offline metrics for one agent.
+
+    Two moves per position: the *first proposal* (the model's most likely move, before any
+    retry) gives the legal rate, the pass rate and the game move; the *chosen* move (what the
+    agent plays: after an illegal first proposal, or a pass the agent resamples, its next
+    candidates) gives Best-Action Acc and Action-Value, as the oracle judges the move an engine
+    answers ``genmove`` with. Best-Action Acc of the first proposals is kept beside them."""
 
     n: int = 0
     legal: int = 0
     best: int = 0
     value: float = 0.0
+    first_best: int = 0
+    first_value: float = 0.0
     passes: int = 0
     played_n: int = 0
     played: int = 0
     stone_n: int = 0
     stone_best: int = 0
-    hits: dict[str, bool] = field(default_factory=dict)  # position key -> best move found
+    hits: dict[str, bool] = field(default_factory=dict)  # position key -> chosen move is best
+    first_hits: dict[str, bool] = field(default_factory=dict)  # the same for the first proposal
 
     def add(
         self,
@@ -81,23 +98,34 @@ class MoveScores:
         played: Move | str = "unknown",
         key: str | None = None,
         legal: bool | None = None,
+        chosen: Move | str = FIRST,
     ) -> None:
-        """``played``: the game's move at this position (``"unknown"`` when it cannot be read);
+        """``move``: the first proposal; ``chosen``: the move played (default: ``move``);
+        ``played``: the game's move at this position (``"unknown"`` when it cannot be read);
         ``key``: the position's name for :func:`paired_difference` (default: its index);
         ``legal``: ``False`` when the first proposal named no legal move at all (the likelihood
         mover's most likely code is no legal move's), whatever ``move`` is: it then scores as
         illegal, no best move, value 0; ``None``: ``move``'s own legality."""
         if legal is None:
             legal = move is None or board.is_legal(move)
-        hit = legal and to_vertex(move).upper() == oracle["best"].upper()
-        self.hits[str(self.n) if key is None else key] = hit
+        best = oracle["best"].upper()
+        first_hit = legal and to_vertex(move).upper() == best
+        if chosen == FIRST:
+            chosen, chosen_legal = move, legal
+        else:
+            chosen_legal = chosen is None or board.is_legal(chosen)
+        hit = chosen_legal and to_vertex(chosen).upper() == best
+        key = str(self.n) if key is None else key
+        self.hits[key], self.first_hits[key] = hit, first_hit
         self.n += 1
         self.legal += legal
         self.best += hit
-        if oracle["best"].upper() != "PASS":
+        self.first_best += first_hit
+        if best != "PASS":
             self.stone_n += 1
             self.stone_best += hit
-        self.value += action_value(move, oracle) if legal else 0.0
+        self.value += action_value(chosen, oracle) if chosen_legal else 0.0
+        self.first_value += action_value(move, oracle) if legal else 0.0
         self.passes += legal and move is None
         if played != "unknown":
             self.played_n += 1
@@ -112,6 +140,8 @@ class MoveScores:
             "stone_positions": self.stone_n,
             "best_action_stone_pct": 100 * self.stone_best / max(self.stone_n, 1),
             "action_value_pct": 100 * self.value / n,
+            "best_action_first_pct": 100 * self.first_best / n,
+            "action_value_first_pct": 100 * self.first_value / n,
             "pass_pct": 100 * self.passes / n,
             "game_move_positions": self.played_n,
             "game_move_acc_pct": 100 * self.played / max(self.played_n, 1),

@@ -3,9 +3,10 @@
 ``videoworld test --config configs/eval.yaml`` (``make eval``) streams the test positions and the
 arena's seeds from :class:`~videoworld.evaluate.go_data.GoEvalData`:
 
-- test positions (dataloader 0): every agent proposes a first-try move for x_t; legal rate,
-  Best-Action Acc and Action-Value against the stored GNU Go level 10 labels; a strip of the
-  generated next frames beside the real ones.
+- test positions (dataloader 0): every agent proposes a first-try move for x_t (the legal
+  rate) and chooses the move it would play (its retries included: Best-Action Acc and
+  Action-Value), scored against the stored GNU Go level 10 labels; a strip of the generated
+  next frames beside the real ones.
 - arena seeds (dataloader 1): each seed is one game of a pairing (each agent against each
   opponent, plus a ladder among the reference players so that Elo is anchored), colours
   alternating, played in parallel worker processes and saved as SGF.
@@ -13,7 +14,7 @@ arena's seeds from :class:`~videoworld.evaluate.go_data.GoEvalData`:
 At the end it fits Elo (GNU Go level 10 anchored, :mod:`videoworld.evaluate.elo`), compares
 VideoWorld's Best-Action Acc with the video-only baseline's on the same positions (the paper's
 central claim, :func:`~videoworld.evaluate.go_metrics.paired_difference`), writes ``eval.json``
-(and each agent's hit per position, ``positions.json``) in the run folder, logs scalars to
+(and each agent's hit per position, chosen and first proposal, ``positions.json``) in the run folder, logs scalars to
 TensorBoard and writes the report (:mod:`videoworld.evaluate.report`).
 """
 
@@ -207,7 +208,8 @@ class GoEvalModule(L.LightningModule):
                 zip(boards, batch["meta"], moves, played, batch["__key__"])
             ):
                 legal = None if first_legal is None else bool(first_legal[i])
-                self.scores[name].add(board, move, meta["oracle"], real, key, legal=legal)
+                chosen, _ = agent.decide(board, out, i, frames[i : i + 1, 0])  # what it plays
+                self.scores[name].add(board, move, meta["oracle"], real, key, legal, chosen)
             if name == "videoworld" and batch_idx == 0:
                 n = self.hparams.strip_size
                 gen = (out["next_frame"][:n].clamp(0, 1) * 255).round().byte()
@@ -261,6 +263,10 @@ class GoEvalModule(L.LightningModule):
                 self.scores["videoworld"].hits, self.scores["video-only"].hits
             )
             results["claim"] = {"metric": "best_action_acc_pct", **claim}
+            first = paired_difference(
+                self.scores["videoworld"].first_hits, self.scores["video-only"].first_hits
+            )
+            results["claim_first"] = {"metric": "best_action_first_pct", **first}
             for key in ("diff_pct", "lo_pct", "hi_pct", "p_value"):
                 self.log(f"test/claim/{key}", float(claim[key]), add_dataloader_idx=False)
         if self.games:
@@ -277,6 +283,7 @@ class GoEvalModule(L.LightningModule):
         (log_dir / "eval.json").write_text(json.dumps(results, indent=1))
         # each agent's Best-Action hit per test position, to pair this run with another
         hits = {name: scores.hits for name, scores in self.scores.items()}
+        hits |= {f"{name} (first)": scores.first_hits for name, scores in self.scores.items()}
         (log_dir / "positions.json").write_text(json.dumps(hits))
         from videoworld.evaluate.report import write_go_report
 

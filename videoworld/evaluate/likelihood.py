@@ -147,10 +147,10 @@ def propose_likelihood(
     return out
 
 
-def choose_likelihood(agent: Any, board: Board, frame: torch.Tensor) -> tuple[Move, dict]:
-    """:meth:`VideoWorldAgent.choose` for this mover: the first candidate (see the module
-    docstring) that is a legal stone, or a pass; ``stats`` as the other movers give them."""
-    scores = propose_likelihood(agent, frame, [board], generate=False)["scores"][0]
+def decide_likelihood(agent: Any, board: Board, scores: dict[str, Any]) -> tuple[Move, dict]:
+    """:meth:`VideoWorldAgent.decide` for this mover, from one board's ``scores``
+    (:func:`move_code_scores`): the first candidate (see the module docstring) that is a legal
+    stone, or a pass; ``stats`` as the other movers give them."""
     ranked = ranked_candidates(scores, agent.max_retries)
     first_legal = scores["first_legal"]
     stats = {

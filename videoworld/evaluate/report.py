@@ -48,6 +48,7 @@ def go_table(results: dict) -> list[str]:
         "Action-Value %",
         "Best-Action Acc %",
         "Best-Action Acc, stones %",
+        "Best-Action Acc, first proposal %",
         "Game move %",
         "Pass %",
         "Elo (95% CI)",
@@ -74,6 +75,7 @@ def go_table(results: dict) -> list[str]:
             _fmt(off.get("action_value_pct")),
             _fmt(off.get("best_action_acc_pct")),
             _fmt(off.get("best_action_stone_pct")),
+            _fmt(off.get("best_action_first_pct")),
             _fmt(off.get("game_move_acc_pct")),
             _fmt(off.get("pass_pct")),
             elo_s,
@@ -126,6 +128,18 @@ def resigned(arena: dict) -> str:
     return f"{total} game{'s' if total != 1 else ''} ended by resignation ({who})"
 
 
+def _first_claim(first: dict | None) -> list[str]:
+    """The claim on the first proposals (before any retry), beside the chosen moves' one."""
+    if not first:
+        return []
+    return [
+        f"On the first proposals (the model's most likely move, pass included, before any retry)"
+        f" the difference is {first['diff_pct']:+.1f} points ([{_pts(first['lo_pct'])}, "
+        f"{_pts(first['hi_pct'])}], McNemar's exact {_p(first['p_value'])}).",
+        "",
+    ]
+
+
 def claim_lines(results: dict) -> list[str]:
     """The paper's central claim, small, and the floors, from ``results`` (``eval.json``)."""
     claim = results.get("claim")
@@ -136,7 +150,8 @@ def claim_lines(results: dict) -> list[str]:
         excludes = claim["lo_pct"] > 0 or claim["hi_pct"] < 0
         disagree = _tests_disagree(claim, excludes)
         lines += [
-            f"VideoWorld minus video-only in Best-Action Acc: **{claim['diff_pct']:+.1f} points** "
+            "VideoWorld minus video-only in Best-Action Acc of the chosen moves: "
+            f"**{claim['diff_pct']:+.1f} points** "
             f"(95% interval [{_pts(claim['lo_pct'])}, {_pts(claim['hi_pct'])}] over the "
             f"{claim['positions']} test positions both agents saw; only VideoWorld found the best "
             f"move on {claim['a_only']} of them, only video-only on {claim['b_only']}; McNemar's "
@@ -146,6 +161,7 @@ def claim_lines(results: dict) -> list[str]:
             "the figures as well.",
             "",
         ]
+        lines += _first_claim(results.get("claim_first"))
     rows = []
     if offline:
         legal = offline["legal_pct"]
@@ -246,15 +262,19 @@ def write_go_report(results: dict, strip: list[torch.Tensor], path: Path) -> Pat
         "level 10 anchored at 1800 (a documented, reproducible anchor; the paper anchors "
         "KataGo-human-9d at 2700, so absolute values are not comparable).",
         "",
-        "Best-Action Acc, stones %: over the test positions whose best move is a stone (the "
-        "others end a game, where a pass is best, and an agent that always passes finds it). "
-        "Game move %: the share of test positions where the agent's move is the one played in the "
-        "game (read off the true next frame), i.e. the IDM's accuracy given the AR's generated "
-        "frame and codes. Pass %: the share of its offline first proposals that are a pass "
-        "(greedy, or the most likely move pooled over the AR's top move codes with `branch` and "
-        "over the board's symmetries with `symmetries`). In "
-        "games a proposed pass is resampled like an illegal move (`resample_pass`), so the agent "
-        "passes only when none of its candidates is a legal stone.",
+        "Legal % (offline): the share of first proposals (the model's most likely move) that "
+        "are legal. Action-Value % and Best-Action Acc %: of the move the agent chooses, as it "
+        "would answer `genmove`: after an illegal first proposal, or a pass (resampled like an "
+        "illegal move, `resample_pass`), its next candidates, so it passes only when none of "
+        "them is a legal stone. Best-Action Acc, first proposal %: the same for the first "
+        "proposal, pass included (the figure reports gave before session 39). Best-Action Acc, "
+        "stones %: over the test positions whose best move is a stone (the others end a game, "
+        "where a pass is best, and an agent that always passes finds it). Game move %: the "
+        "share of test positions where the first proposal is the move played in the game (read "
+        "off the true next frame), i.e. the IDM's accuracy given the AR's generated frame and "
+        "codes. Pass %: the share of first proposals that are a pass (greedy, or the most "
+        "likely move pooled over the AR's top move codes with `branch` and over the board's "
+        "symmetries with `symmetries`).",
         "",
         "![metrics](report_metrics.png)",
         "",
