@@ -9,7 +9,8 @@ first try, Best-Action Acc (also on stones), Action-Value and pass share per age
 the claim (VideoWorld minus video-only) per rule, and, for VideoWorld's ``mean``, every illegal
 first proposal: the point, whose stone is there and how many plies ago it was played, the three
 most likely moves. Every figure here is of the first proposals (no retries: the eval's
-``best_action_first_pct``). Run after ``make all`` (``configs/eval.yaml``'s checkpoints, ``$VW_RUNS``)::
+``best_action_first_pct``). Run after ``make all`` (``configs/eval.yaml``'s checkpoints,
+``$VW_RUNS``)::
 
     .venv/bin/python -m benchmarks.go_pooling --threads 2
 """

@@ -13,9 +13,10 @@ arena's seeds from :class:`~videoworld.evaluate.go_data.GoEvalData`:
 
 At the end it fits Elo (GNU Go level 10 anchored, :mod:`videoworld.evaluate.elo`), compares
 VideoWorld's Best-Action Acc with the video-only baseline's on the same positions (the paper's
-central claim, :func:`~videoworld.evaluate.go_metrics.paired_difference`), writes ``eval.json``
-(and each agent's hit per position, chosen and first proposal, ``positions.json``) in the run folder, logs scalars to
-TensorBoard and writes the report (:mod:`videoworld.evaluate.report`).
+central claim, :func:`~videoworld.evaluate.go_metrics.paired_difference`, on the chosen moves
+and on the first proposals), writes ``eval.json`` (and each agent's hit per position, chosen
+and first proposal, ``positions.json``) in the run folder, logs scalars to TensorBoard and
+writes the report (:mod:`videoworld.evaluate.report`).
 """
 
 from __future__ import annotations
@@ -269,6 +270,7 @@ class GoEvalModule(L.LightningModule):
             results["claim_first"] = {"metric": "best_action_first_pct", **first}
             for key in ("diff_pct", "lo_pct", "hi_pct", "p_value"):
                 self.log(f"test/claim/{key}", float(claim[key]), add_dataloader_idx=False)
+                self.log(f"test/claim_first/{key}", float(first[key]), add_dataloader_idx=False)
         if self.games:
             played = [g for g in self.games if not g.void]
             results["arena"] = summarise(self.games)
