@@ -64,6 +64,12 @@ def test_smoke_chain_writes_every_artifact(smoke_pipeline):
         offline["videoworld"]["best_action_acc_pct"] - offline["video-only"]["best_action_acc_pct"]
     )
     assert claim["diff_pct"] == pytest.approx(gap)
+    # the same on the first proposals, before any retry (the figures of sessions before 39)
+    first = offline["videoworld"]["best_action_first_pct"]
+    assert results["claim_first"]["diff_pct"] == pytest.approx(
+        first - offline["video-only"]["best_action_first_pct"]
+    )
+    assert "Best-Action Acc, first proposal %" in report and "On the first proposals" in report
     assert "## The central claim and the floors" in report
     idm = json.loads((runs / "idm" / "idm_metrics.json").read_text())["val"]
     assert 0.0 <= idm["move_accuracy_generated"] <= 1.0  # the IDM scored on the AR's own outputs
