@@ -6,8 +6,10 @@ plays what the IDM reads off it; where it draws none (a pass first), and for the
 agent (whose AR copies the board) always, it plays the IDM's next-ranked point, a guess the IDM
 makes from x_t after training with labels. This splits the test positions by VideoWorld's first
 proposal (a stone; a pass where the best move is a stone; a pass where it is a pass) and prints
-each agent's chosen-move Best-Action hits in each part, on the eval config's checkpoints
-(``$VW_RUNS``)::
+each agent's chosen-move Best-Action hits in each part. Then, over VideoWorld's first-proposal
+passes, how many have a pooled P(pass) above each of a few thresholds, where the best move is a
+pass and where it is a stone: whether a rule that kept confident passes would tell a game's end
+from the middle of one. On the eval config's checkpoints (``$VW_RUNS``)::
 
     .venv/bin/python -m benchmarks.go_split --threads 2
 """
@@ -19,11 +21,14 @@ from collections import Counter
 
 import torch
 
-from videoworld.evaluate.agent import class_to_move
+from videoworld.evaluate.agent import PASS, class_to_move
 from videoworld.evaluate.go_data import GoEvalData
 from videoworld.evaluate.go_metrics import board_of
 from videoworld.evaluate.go_module import GoEvalModule
 from videoworld.evaluate.players import to_vertex
+
+#: the P(pass) thresholds of the second table
+THRESHOLDS = (0.5, 0.9, 0.99)
 
 
 def part_of(first, best: str) -> str:
@@ -58,6 +63,9 @@ def main() -> None:
             first = class_to_move(int(outs["videoworld"]["logits"][i].argmax()), board.size)
             part = part_of(first, best)
             counts[(part, None)] += 1
+            p_pass = float(outs["videoworld"]["logits"][i, PASS].exp())  # log-probs, pooled
+            for tau in THRESHOLDS:
+                counts[(part, tau)] += first is None and p_pass > tau
             for name, agent in module.agents.items():
                 move, _ = agent.decide(board, outs[name], i, frames[i : i + 1])
                 counts[(part, name)] += to_vertex(move).upper() == best
@@ -70,6 +78,14 @@ def main() -> None:
             for a in module.agents
         ]
         print(f"| {part} | {n} | " + " | ".join(cells) + " |")
+    ends, mids = "a pass, best move a pass", "a pass, best move a stone"
+    print(
+        f"\n| P(pass) above | best move a pass ({counts[(ends, None)]}) | best move a stone "
+        f"({counts[(mids, None)]}) |"
+    )
+    print("|---|---|---|")
+    for tau in THRESHOLDS:
+        print(f"| {tau} | {counts[(ends, tau)]} | {counts[(mids, tau)]} |")
 
 
 if __name__ == "__main__":
