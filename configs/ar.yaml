@@ -1,14 +1,19 @@
-# AR transformer (VideoWorld, paper Sec. 3.3), CPU default: trains within ~12 min on 2 cores.
+# AR transformer (VideoWorld, paper Sec. 3.3), CPU default: 2500 steps, ~13 min on 2 threads
+# alone, ~17 min at one thread in `make all`'s lane.
 # Vocabulary sizes, H and grid match configs/tokenizer.yaml (240 ids, 8x8 tokens at 64 px) and
 # configs/ldm.yaml (4096 codes, H=5): sequences of 139 ids (tests check the match).
-# Deviations from Table A.1 for the short CPU run: lr 1e-3, 100 warm-up steps, 1000 steps,
-# batch 32 (the paper: 3e-5, 3e4 warm-up, 1e6 steps, batch 256).
+# Deviations from Table A.1 for the short CPU run: lr 1e-3, 100 warm-up steps, 2500 steps,
+# batch 32 (the paper: 3e-5, 3e4 warm-up, 1e6 steps, batch 256). 2500 steps since session 40
+# (1000 before): 4.3 passes over the 18,740 train clips; session 36's longer fit memorised them
+# past ~4000 steps. Both ARs got the same steps, as issue 8's baseline asks; on the offline
+# test (docs/BENCHMARKS.md, "Go main job", session 40) VideoWorld's Best-Action of the chosen
+# move rose 7.1 -> 10.0% and video-only's 9.2 -> 22.2%.
 seed_everything: 0
 trainer:
   accelerator: cpu
   precision: bf16-mixed
-  max_steps: 1000
-  val_check_interval: 200
+  max_steps: 2500
+  val_check_interval: 500
   check_val_every_n_epoch: null
   limit_val_batches: 20
   log_every_n_steps: 20

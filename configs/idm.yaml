@@ -45,10 +45,15 @@ model:
     # is labelled a pass, the clip's codes kept, so that a generated frame without a new stone
     # reads as a pass whatever its codes name. Main job's AR, 721 test positions, 8 symmetries
     # (`benchmarks/go_choice.py offline --positions 721 --agents idm:0:8`): legal 98.3 -> 100%
-    # at 0.25 and at 0.05, but Best-Action 11.2 -> 9.0 / 9.2%, Action-Value 16.9 -> 12.5% and
-    # passes 46.5 -> 73%: where the AR draws no stone its codes still name the right move
-    # often enough to count. So it is off.
-    still_fraction: 0.0
+    # at 0.25 and at 0.05, but first-proposal Best-Action 11.2 -> 9.0 / 9.2%, Action-Value 16.9
+    # -> 12.5% and passes 46.5 -> 73%: where the AR draws no stone its codes still name the
+    # right move often enough to count. Since session 39 Best-Action scores the chosen move (a
+    # proposed pass is resampled). With session 40's 2500-step ARs, the eval stage offline
+    # (`videoworld test --config configs/eval.yaml --data.init_args.arena_games 0`, 721
+    # positions): VideoWorld legal 96.1 -> 98.2% at 0.05 (97.9% at 0.25), Best-Action 10.0 ->
+    # 9.8%, Action-Value 19.0 -> 19.1%, passes 28.8 -> 43.4%; video-only Best-Action 22.2 ->
+    # 22.6%. So 0.05 since session 40.
+    still_fraction: 0.05
     fsq_levels: [4, 4, 4, 4, 4, 4]  # fallback only: the LDM checkpoint's levels win
     board_size: 9
     stack_current: true      # x_t stacked before x_{t+1}: 6 input channels
