@@ -1,13 +1,13 @@
-# AR transformer (VideoWorld, paper Sec. 3.3), CPU default: 2500 steps, ~13 min on 2 threads
-# alone, ~17 min at one thread in `make all`'s lane.
+# AR transformer (VideoWorld, paper Sec. 3.3), CPU default: 2500 steps, ~12 min on 2 threads
+# alone, 14.2 min at one thread in `make all`'s lane (session 40).
 # Vocabulary sizes, H and grid match configs/tokenizer.yaml (240 ids, 8x8 tokens at 64 px) and
 # configs/ldm.yaml (4096 codes, H=5): sequences of 139 ids (tests check the match).
 # Deviations from Table A.1 for the short CPU run: lr 1e-3, 100 warm-up steps, 2500 steps,
 # batch 32 (the paper: 3e-5, 3e4 warm-up, 1e6 steps, batch 256). 2500 steps since session 40
 # (1000 before): 4.3 passes over the 18,740 train clips; session 36's longer fit memorised them
-# past ~4000 steps. Both ARs got the same steps, as issue 8's baseline asks; on the offline
-# test (docs/BENCHMARKS.md, "Go main job", session 40) VideoWorld's Best-Action of the chosen
-# move rose 7.1 -> 10.0% and video-only's 9.2 -> 22.2%.
+# past ~4000 steps. Both ARs get the same steps, as issue 8's baseline asks. In session 40's
+# `make all` (docs/BENCHMARKS.md, "Go main job") VideoWorld's Best-Action of the move played
+# rose 7.1 -> 10.3% (its legal first try fell 98.3 -> 95.7%) and video-only's 9.2 -> 18.6%.
 seed_everything: 0
 trainer:
   accelerator: cpu

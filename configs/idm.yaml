@@ -54,6 +54,13 @@ model:
     # 9.8%, Action-Value 19.0 -> 19.1%, passes 28.8 -> 43.4%; video-only Best-Action 22.2 ->
     # 22.6%. So 0.05 since session 40.
     still_fraction: 0.05
+    # swap_codes_fraction (session 40): this share of each batch gets another clip's codes, the
+    # frame's move kept as the label, aimed at the illegal first proposals on an occupied point
+    # where the frame shows a legal stone (18 of the 31 in session 40's `make all`). IDMs fitted
+    # alone, 2 threads, scored on that run's ARs (`go_choice offline --positions 721 --agents
+    # idm:0:8`): 0.25 gave legal 95.7% (95.3% at 0), Best-Action 10.0% (10.1%), 20 such
+    # proposals (21). So it is off.
+    swap_codes_fraction: 0.0
     fsq_levels: [4, 4, 4, 4, 4, 4]  # fallback only: the LDM checkpoint's levels win
     board_size: 9
     stack_current: true      # x_t stacked before x_{t+1}: 6 input channels

@@ -8,7 +8,7 @@ import torch
 import torch.nn.functional as F
 
 from videoworld.idm.data import action_label, move_label
-from videoworld.idm.generated import still_rows
+from videoworld.idm.generated import still_rows, swapped_code_rows
 from videoworld.idm.model import InverseDynamicsModel, ResNet18Trunk, fsq_code_table
 from videoworld.idm.module import IDMModule
 from videoworld.idm.reader import UNREADABLE, move_from_grids
@@ -164,6 +164,36 @@ def test_still_rows_teach_an_unchanged_frame_to_read_as_a_pass():
         IDMModule(still_fraction=1.5, hidden=32)
     with pytest.raises(ValueError, match="for the Go IDM"):
         IDMModule(domain="robot", still_fraction=0.25, hidden=32)
+
+
+def test_swapped_code_rows_keep_the_frames_move_under_another_clips_codes():
+    """``swap_codes_fraction``: rows after the generated ones take the codes of the next such
+    row (rolled by one), frames and moves kept; with still rows too, the two take separate rows,
+    and the training loss is the loss on the changed batch."""
+    g = torch.Generator().manual_seed(0)
+    frames = torch.randint(0, 256, (4, 2, 3, 32, 32), dtype=torch.uint8, generator=g)
+    codes = torch.arange(20).reshape(4, 5)
+    batch = {"frames": frames.clone(), "move": torch.tensor([3, 5, 7, 9]), "codes": codes}
+    swapped = swapped_code_rows(batch, 0, 2)
+    assert torch.equal(swapped["codes"][:2], codes[[1, 0]])
+    assert torch.equal(swapped["codes"][2:], codes[2:])
+    assert torch.equal(swapped["frames"], frames) and swapped["move"].tolist() == [3, 5, 7, 9]
+    assert torch.equal(batch["codes"], codes)  # the batch given is left as it was
+    assert swapped_code_rows(batch, 0, 1) is batch  # one row has no other row's codes
+    torch.manual_seed(0)
+    idm = IDMModule(
+        domain="go", input_size=32, hidden=32, still_fraction=0.25, swap_codes_fraction=0.5
+    )
+    loss = idm.training_step(batch, 0)
+    changed = still_rows(swapped, 1, 81)  # the last row still, the first two swapped
+    assert torch.equal(changed["codes"][:2], codes[[1, 0]]) and changed["move"][-1] == 81
+    torch.testing.assert_close(loss, F.cross_entropy(idm._outputs(changed), changed["move"]))
+    with pytest.raises(ValueError, match="swap_codes_fraction=1.5 must be in"):
+        IDMModule(swap_codes_fraction=1.5, hidden=32)
+    with pytest.raises(ValueError, match="for the Go IDM"):
+        IDMModule(domain="robot", swap_codes_fraction=0.25, hidden=32)
+    with pytest.raises(ValueError, match="exceed 1: they take separate rows"):
+        IDMModule(still_fraction=0.5, swap_codes_fraction=0.75, hidden=32)
 
 
 def test_init_ckpt_starts_the_fit_from_a_pre_training(tmp_path):

@@ -48,6 +48,7 @@ def check_input_options(
     generated_target: str,
     generated_fraction: float,
     still_fraction: float,
+    swap_codes_fraction: float = 0.0,
 ) -> None:
     """The IDM's input options against each other and the domain (a ValueError naming the fix)."""
     if proprio and domain != "robot":
@@ -64,12 +65,23 @@ def check_input_options(
     for name, frac in (
         ("generated_fraction", generated_fraction),
         ("still_fraction", still_fraction),
+        ("swap_codes_fraction", swap_codes_fraction),
     ):
         if not 0.0 <= frac <= 1.0:
             raise ValueError(f"{name}={frac} must be in [0, 1]")
     if still_fraction and domain != "go":
         raise ValueError(
             "still_fraction labels unchanged frames a pass: it is for the Go IDM (robot: 0)"
+        )
+    if swap_codes_fraction and domain != "go":
+        raise ValueError(
+            "swap_codes_fraction keeps the frame's move under another clip's codes: it is for "
+            "the Go IDM (robot: 0)"
+        )
+    if still_fraction + swap_codes_fraction > 1.0:
+        raise ValueError(
+            f"still_fraction={still_fraction} + swap_codes_fraction={swap_codes_fraction} "
+            "exceed 1: they take separate rows of a batch; lower one"
         )
 
 
@@ -96,6 +108,18 @@ def still_rows(batch: dict[str, Any], n: int, pass_class: int) -> dict[str, Any]
     frames[-n:, 1] = frames[-n:, 0]
     move[-n:] = pass_class
     return {**batch, "frames": frames, "move": move}
+
+
+def swapped_code_rows(batch: dict[str, Any], start: int, n: int) -> dict[str, Any]:
+    """A Go IDM batch whose rows ``start .. start+n-1`` carry the codes of the next such row
+    (rolled by one), their frames and moves kept: where the codes name another move than the
+    frame shows, the frame's move is the label. The AR draws such inputs (a legal stone beside
+    codes that name an occupied point); the true clips never show one. ``n`` < 2: unchanged."""
+    if n < 2:
+        return batch
+    codes = batch["codes"].clone()
+    codes[start : start + n] = batch["codes"][start : start + n].roll(1, dims=0)
+    return {**batch, "codes": codes}
 
 
 def select_rows(batch: dict[str, Any], keep: Tensor) -> dict[str, Any]:

@@ -51,6 +51,7 @@ from videoworld.idm.generated import (
     generated_inputs,
     select_rows,
     still_rows,
+    swapped_code_rows,
 )
 from videoworld.idm.metrics import CONTINUOUS_NAMES, GRIPPER, Sums, go_summary, robot_summary
 from videoworld.idm.model import InverseDynamicsModel, fsq_code_table
@@ -73,6 +74,8 @@ class IDMModule(L.LightningModule):
     true next frames, fine-tuned here with the AR's generated inputs); the optimiser starts afresh.
     ``still_fraction`` (Go): the share of each training batch shown with x_{t+1} := x_t and
     labelled a pass, codes kept (:func:`videoworld.idm.generated.still_rows`; 0 = off).
+    ``swap_codes_fraction`` (Go): the share shown with another clip's codes, the frame's move
+    the label (:func:`videoworld.idm.generated.swapped_code_rows`; 0 = off).
     ``chunk`` (robot): actions regressed per sample, ``ensemble_decay`` their closed-loop
     weights (see the module docstring; 1 = one action, the paper's IDM).
     """
@@ -99,11 +102,19 @@ class IDMModule(L.LightningModule):
         init_ckpt: Path | None = None,
         generated_target: Literal["label", "consistent"] = "label",
         still_fraction: float = 0.0,
+        swap_codes_fraction: float = 0.0,
         chunk: int = 1,
         ensemble_decay: float = 0.01,
     ) -> None:
         super().__init__()
-        check_input_options(domain, proprio, generated_target, generated_fraction, still_fraction)
+        check_input_options(
+            domain,
+            proprio,
+            generated_target,
+            generated_fraction,
+            still_fraction,
+            swap_codes_fraction,
+        )
         if chunk < 1 or (chunk > 1 and domain != "robot"):
             raise ValueError(f"chunk={chunk}: use 1, or chunk > 1 for the robot IDM only")
         self.save_hyperparameters()
@@ -301,7 +312,10 @@ class IDMModule(L.LightningModule):
                 return None  # Lightning skips the step
             batch, k = select_rows(batch, keep), int(keep[:k].sum())
         still = round(self.hparams.still_fraction * batch["frames"].shape[0])
-        batch = still_rows(batch, min(still, batch["frames"].shape[0] - k), self.out_dim - 1)
+        still = min(still, batch["frames"].shape[0] - k)
+        batch = still_rows(batch, still, self.out_dim - 1)
+        swap = round(self.hparams.swap_codes_fraction * batch["frames"].shape[0])
+        batch = swapped_code_rows(batch, k, min(swap, batch["frames"].shape[0] - k - still))
         loss = self._loss(self._outputs(batch, k), batch)
         self.log("train/loss", loss, prog_bar=True, batch_size=batch["frames"].shape[0])
         value = loss.item()
