@@ -188,6 +188,8 @@ def test_swapped_code_rows_keep_the_frames_move_under_another_clips_codes():
     changed = still_rows(swapped, 1, 81)  # the last row still, the first two swapped
     assert torch.equal(changed["codes"][:2], codes[[1, 0]]) and changed["move"][-1] == 81
     torch.testing.assert_close(loss, F.cross_entropy(idm._outputs(changed), changed["move"]))
+    unswapped = still_rows(batch, 1, 81)  # what the loss would be had no codes been swapped
+    assert not torch.allclose(loss, F.cross_entropy(idm._outputs(unswapped), unswapped["move"]))
     with pytest.raises(ValueError, match="swap_codes_fraction=1.5 must be in"):
         IDMModule(swap_codes_fraction=1.5, hidden=32)
     with pytest.raises(ValueError, match="for the Go IDM"):
