@@ -49,13 +49,12 @@ include stages/data.mk
 # stage, the tokenizer's 2500 steps, took 39.6 min at one thread in the lanes (session 26) against
 # 15.7 min on both threads one stage at a time (session 16: the chain in 70.9 min).
 JOBS ?= $(if $(filter paper,$(TIER))$(filter robot,$(DOMAIN)),1,2)
-# the order make starts ready stages in: Go names its IDM before its AR, so the IDM takes the lane
-# the LDM frees while the video-only AR still holds the other, and the AR follows in that lane
-# (with the AR first, the IDM ran its last ~5 min alone: session 25). Since session 40 the ARs
-# train 2500 steps and the AR is the longer of the two (14.2 min against the IDM's 5.9): named
-# first it would likely end the fits ~2 min sooner (estimated from session 40's stage times, not
-# run)
-ALL_ORDER = $(if $(filter go,$(DOMAIN)),$(patsubst ar,idm ar,$(filter-out idm,$(ALL_TARGETS))),$(ALL_TARGETS))
+# the order make starts ready stages in: the stages' own order, so Go's AR takes the lane the
+# LDM frees (while the video-only AR still holds the other) and the IDM follows whichever AR ends
+# first. Sessions 26-40 named the IDM first, when the AR trained 1000 steps (with the AR first
+# the IDM then ran its last ~5 min alone: session 25); at 2500 steps the AR is the longer fit
+# (14.2 min against the IDM's 5.9 in session 40's lanes), so it goes first since session 41.
+ALL_ORDER = $(ALL_TARGETS)
 
 .PHONY: all help test lint format clean-runs
 all: | setup ## the main job: every stage of DOMAIN on the tier's configs

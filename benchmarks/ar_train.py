@@ -170,8 +170,9 @@ def main() -> None:
     )
     parser.add_argument(
         "--compile",
-        action="store_true",
-        help="torch.compile the loss's transformer (model.compile)",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="torch.compile the loss's transformer or not (default: the config's model.compile)",
     )
     parser.add_argument(
         "--cpu-attention",
@@ -185,7 +186,8 @@ def main() -> None:
 
     torch.manual_seed(0)
     model = {"cpu_attention": args.cpu_attention} if args.cpu_attention else None
-    module, data = module_from_config(args.config, model, compile=args.compile)
+    compiled = {} if args.compile is None else {"compile": args.compile}
+    module, data = module_from_config(args.config, model, **compiled)
     bs = args.batch_size or int(data.get("batch_size", 32))
     batch = random_batch(module, bs)
     tokens = bs * (module.layout.seq_len - 1)
@@ -193,7 +195,7 @@ def main() -> None:
         f"config {args.config}: d={module.net.cfg.d_model} L={module.net.cfg.n_layers} "
         f"params {module.net.num_params() / 1e6:.2f}M (+{(module.net.num_params(True) - module.net.num_params()) / 1e6:.2f}M "
         f"embeddings), vocab {module.vocab.size}, seq {module.layout.seq_len}, batch {bs}, threads {torch.get_num_threads()}, "
-        f"cpu_attention {module.net.cfg.cpu_attention}"
+        f"cpu_attention {module.net.cfg.cpu_attention}, compile {module.hparams.compile}"
     )
     kind = "bf16" if DTYPE == torch.bfloat16 else "fp32"
     peak32 = matmul_peak(torch.float32)
@@ -206,12 +208,18 @@ def main() -> None:
             f"matmul peak: fp32 {peak32 / 1e9:.1f} GFLOP/s (no native bf16: the fits take 32-true)"
         )
 
-    if args.compile:
+    if module.hparams.compile:  # the first step compiles: timed apart
         t0 = time.perf_counter()
         plain_step_fn(module, batch, args.clip)()
         print(f"torch.compile: first step {time.perf_counter() - t0:.1f} s")
     plain = timeit(plain_step_fn(module, batch, args.clip), args.steps, warmup=3)
     p_med = statistics.median(plain)
+    # the peak moves between runs (e.g. 725-801 GFLOP/s in one session); measured again right
+    # after the loop, the higher of the two is the one the share is taken of (the lower share)
+    again = matmul_peak(DTYPE)
+    if again > peak:
+        print(f"matmul peak after the loop: {kind} {again / 1e9:.1f} GFLOP/s (the share uses it)")
+        peak = again
     flops = train_flops(module, bs)
     print(
         f"plain loop: {p_med * 1e3:.1f} ms/step (median of {args.steps}), {tokens / p_med:,.0f} tokens/s, "

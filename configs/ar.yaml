@@ -33,10 +33,14 @@ trainer:
 model:
   class_path: videoworld.ar.module.ARModule
   init_args:
-    # cpu_attention (model, default fp32): bf16 makes the compiled step 1.4x faster (45% of the
-    # bf16 peak against 32%), but over 3 seeds the agent's legal rate fell 0.1-4.0 points
-    # (docs/BENCHMARKS.md, "AR transformer", session 32), so it stays fp32
-    model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 160}
+    # cpu_attention bf16 (session 41; the model's default is fp32): attention's products and
+    # softmax in bf16 under autocast, training only (the agent, without autocast, runs the fp32
+    # kernel either way). At 2500 steps, 3 seeds each, the agent's figures were the same within
+    # the seeds' spread (legal 97.6 / 98.3 / 97.6% against fp32's 95.7 / 98.9 / 97.5,
+    # Best-Action 10.5 / 9.9 / 8.5% against 10.3 / 10.1 / 9.3), and a one-thread fit in the lanes
+    # took 18-20% less time (docs/BENCHMARKS.md, "AR transformer", session 41). At 1000 steps
+    # session 32 had seen the legal rate fall in 3 seeds of 3 (by 0.1-4.0 points).
+    model: {d_model: 192, n_layers: 4, n_heads: 3, tie_embeddings: true, max_seq_len: 160, cpu_attention: bf16}
     layout: {domain: go, frame_vocab: 240, code_vocab: 4096, H: 5, grid: [8, 8]}
     optim: {lr: 1.0e-3, betas: [0.9, 0.98], weight_decay: 0.0, warmup_steps: 100, min_lr_ratio: 0.1}
     predict: codes+video

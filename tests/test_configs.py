@@ -155,18 +155,17 @@ def test_make_all_lanes_share_the_cores(jobs, tmp_path):
 
 
 @pytest.mark.parametrize("domain", ["go", "robot"])
-def test_make_all_names_gos_idm_before_its_ar(domain, tmp_path):
-    """With -j, make starts the ready goals in the order they are named: Go's IDM comes before its
-    AR, so it takes the lane the LDM frees first; the robot (in lanes only with JOBS=2) keeps the
-    stages' order."""
+def test_make_all_names_the_ars_before_the_idm(domain, tmp_path):
+    """With -j, make starts the ready goals in the order they are named: the AR, the longer of
+    Go's two last fits since its 2500 steps, comes before the IDM, so it takes the lane the LDM
+    frees first; every domain keeps the stages' order, with the eval after its stages."""
     dry = _dry_all(tmp_path, f"DOMAIN={domain}", "JOBS=2")
     assert dry.returncode == 0, dry.stderr
     (sub_make,) = [x for x in dry.stdout.splitlines() if x.startswith("make --no-print-directory")]
     goals = sub_make.split()[4:]
     assert sorted(goals) == sorted(set(goals)), goals
     assert {"data", "tokenizer", "ldm", "ar", "ar_video_only", "idm", "eval"} <= set(goals), goals
-    assert (goals.index("idm") < goals.index("ar")) == (domain == "go"), goals
-    assert goals.index("ar") < goals.index("ar_video_only"), goals
+    assert goals.index("ar") < goals.index("ar_video_only") < goals.index("idm"), goals
     assert goals[-1 if domain == "go" else -2] == "eval", goals
     fits = [x for x in dry.stdout.splitlines() if "videoworld fit --config" in x]
     # tokenizer, LDM, both ARs, IDM, and the robot's oracle
