@@ -53,7 +53,8 @@ JOBS ?= $(if $(filter paper,$(TIER))$(filter robot,$(DOMAIN)),1,2)
 # LDM frees (while the video-only AR still holds the other) and the IDM follows whichever AR ends
 # first. Sessions 26-40 named the IDM first, when the AR trained 1000 steps (with the AR first
 # the IDM then ran its last ~5 min alone: session 25); at 2500 steps the AR is the longer fit
-# (14.2 min against the IDM's 5.9 in session 40's lanes), so it goes first since session 41.
+# (14.2 min against the IDM's 5.9 in session 40's lanes), so it goes first since session 41
+# (session 41: the fits ended at 29.6 min, 31.2 in session 40, with bf16 attention as well).
 ALL_ORDER = $(ALL_TARGETS)
 
 .PHONY: all help test lint format clean-runs

@@ -1,5 +1,5 @@
-# AR transformer (VideoWorld, paper Sec. 3.3), CPU default: 2500 steps, ~12 min on 2 threads
-# alone, 14.2 min at one thread in `make all`'s lane (session 40).
+# AR transformer (VideoWorld, paper Sec. 3.3), CPU default: 2500 steps, 13.3 min at one thread
+# in `make all`'s lane with bf16 attention (session 41; 14.2 min in fp32, session 40).
 # Vocabulary sizes, H and grid match configs/tokenizer.yaml (240 ids, 8x8 tokens at 64 px) and
 # configs/ldm.yaml (4096 codes, H=5): sequences of 139 ids (tests check the match).
 # Deviations from Table A.1 for the short CPU run: lr 1e-3, 100 warm-up steps, 2500 steps,
