@@ -5,7 +5,8 @@ illegal first proposal, its next candidates). Where VideoWorld's AR draws a ston
 plays what the IDM reads off it; where it draws none (a pass first) it plays the pooled
 ranking's next point (with 1000-step ARs the video-only AR drew none, so its agent always did).
 This splits the test positions by VideoWorld's first proposal (a stone; a pass where the
-best move is a stone; a pass where it is a pass) and prints each agent's chosen-move Best-Action hits in each part. Then, over VideoWorld's first-proposal
+best move is a stone; a pass where it is a pass) and prints each agent's chosen-move
+Best-Action hits in each part. Then, over VideoWorld's first-proposal
 passes, how many have a pooled P(pass) above each of a few thresholds, where the best move is a
 pass and where it is a stone: whether a rule that kept confident passes would tell a game's end
 from the middle of one. On the eval config's checkpoints (``$VW_RUNS``)::

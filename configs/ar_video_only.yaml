@@ -3,11 +3,9 @@
 # Vocabulary sizes, H and grid match configs/tokenizer.yaml (240 ids, 8x8 tokens at 64 px) and
 # configs/ldm.yaml (4096 codes, H=5): sequences of 139 ids (tests check the match).
 # Deviations from Table A.1 for the short CPU run: lr 1e-3, 100 warm-up steps, 2500 steps,
-# batch 32 (the paper: 3e-5, 3e4 warm-up, 1e6 steps, batch 256). 2500 steps since session 40
-# (1000 before): 4.3 passes over the 18,740 train clips; session 36's longer fit memorised them
-# past ~4000 steps. Both ARs get the same steps, as issue 8's baseline asks. In session 40's
-# `make all` (docs/BENCHMARKS.md, "Go main job") VideoWorld's Best-Action of the move played
-# rose 7.1 -> 10.3% (its legal first try fell 98.3 -> 95.7%) and video-only's 9.2 -> 18.6%.
+# batch 32 (the paper: 3e-5, 3e4 warm-up, 1e6 steps, batch 256). The steps (2500 since session
+# 40) and cpu_attention (bf16 since session 41) follow configs/ar.yaml, whose comments give why:
+# both ARs get the same budget, as issue 8's baseline asks.
 seed_everything: 0
 trainer:
   accelerator: cpu

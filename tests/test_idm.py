@@ -167,8 +167,8 @@ def test_still_rows_teach_an_unchanged_frame_to_read_as_a_pass():
 
 
 def test_swapped_code_rows_keep_the_frames_move_under_another_clips_codes():
-    """``swap_codes_fraction``: rows after the generated ones take the codes of the next such
-    row (rolled by one), frames and moves kept; with still rows too, the two take separate rows,
+    """``swap_codes_fraction``: rows after the generated ones take the codes of the row before
+    (rolled by one), frames and moves kept; with still rows too, the two take separate rows,
     and the training loss is the loss on the changed batch."""
     g = torch.Generator().manual_seed(0)
     frames = torch.randint(0, 256, (4, 2, 3, 32, 32), dtype=torch.uint8, generator=g)

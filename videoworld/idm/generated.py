@@ -111,8 +111,8 @@ def still_rows(batch: dict[str, Any], n: int, pass_class: int) -> dict[str, Any]
 
 
 def swapped_code_rows(batch: dict[str, Any], start: int, n: int) -> dict[str, Any]:
-    """A Go IDM batch whose rows ``start .. start+n-1`` carry the codes of the next such row
-    (rolled by one), their frames and moves kept: where the codes name another move than the
+    """A Go IDM batch whose rows ``start .. start+n-1`` carry the codes of the row before (the
+    first takes the last one's: rolled by one), their frames and moves kept: where the codes name another move than the
     frame shows, the frame's move is the label (the true clips never show that). Aimed at the
     AR's illegal first proposals beside a drawn legal stone; no effect measured (session 40,
     ``configs/idm.yaml``). ``n`` < 2: unchanged."""
